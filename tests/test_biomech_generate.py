@@ -141,3 +141,32 @@ def test_parsers_and_unsupported_conditions() -> None:
     with pytest.raises(BiomechError, match="unknown combine"):
         TendonGroups.create(combine="median")
     assert evaluator_mod.INVALID_REASONS
+
+
+def test_coordinate_speed_does_not_change_opensim_tendon_strain() -> None:
+    """Why speed is refused: OpenSim's fibre equilibrium, even asked to solve for velocity, leaves the
+    elastic-tendon Millard muscles at zero fibre velocity and the same tendon strain at any coordinate speed.
+    If a future OpenSim makes speed matter, this fails: then speed-dependent maps are worth computing."""
+    import math
+
+    import opensim as osim
+
+    ev = StrainEvaluator(ModelSpec())
+    s = ev.state
+    muscles = [osim.Millard2012EquilibriumMuscle.safeDownCast(m) for m in ev._muscles]
+    strains = []
+    for se_speed_deg_s in (0.0, 90.0, -90.0):
+        for c, value in zip(ev._coords, (-70.0, 130.0, 10.0), strict=True):
+            c.setValue(s, math.radians(value), False)
+            c.setSpeedValue(s, 0.0)
+        ev._coords[2].setSpeedValue(s, math.radians(se_speed_deg_s))
+        for m in muscles:
+            m.setActivation(s, 0.0)
+        ev.model.equilibrateMuscles(s)
+        for m in muscles:
+            m.computeFiberEquilibrium(s, True)
+        ev.model.realizeVelocity(s)
+        if se_speed_deg_s:
+            assert any(abs(m.getLengtheningSpeed(s)) > 1e-3 for m in muscles)  # the paths do move
+        strains.append([m.getTendonStrain(s) for m in muscles])
+    assert np.allclose(strains[0], strains[1], atol=1e-9) and np.allclose(strains[0], strains[2], atol=1e-9)

@@ -61,7 +61,8 @@ def check_request(request: GenerationRequest) -> None:
     if request.speed_deg_s != 0.0:
         raise BiomechError(
             f"speed {request.speed_deg_s:g} deg/s: only quasi-static maps (speed 0) are computed; a speed needs a"
-            " direction of motion per pose, which a strain map does not have"
+            " direction of motion per pose, which a strain map does not have, and OpenSim 4.6's fibre equilibrium"
+            " of these elastic-tendon muscles gives the same strain at any coordinate speed (docs/biomech.md)"
         )
     if request.load_n != 0.0:
         raise BiomechError(
