@@ -15,6 +15,11 @@ def profiles_dir() -> Path:
     return Path(os.environ.get("CUFFGUARD_PROFILES", REPO_ROOT / "profiles"))
 
 
+def web_dir() -> Path:
+    """Where the browser pages live: $CUFFGUARD_WEB, or web/ beside the code."""
+    return Path(os.environ.get("CUFFGUARD_WEB", REPO_ROOT / "web"))
+
+
 class UsageError(Exception):
     """Bad command-line input: printed as one line, exit status 2."""
 

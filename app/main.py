@@ -5,7 +5,8 @@ At start (the lifespan, never at import): settings (given, or from the environme
 SQLite store migrated to the newest schema, orphaned files swept, on a fresh data folder the demo patient
 and the clinician account (see app.store.bootstrap), the job runner (interrupted jobs resume) and the
 session supervisor (sessions that were running are adopted or reconciled).
-OpenAPI docs at /docs.
+The browser pages (app.api.routes.web): the dashboard at /, the patient view at /patient/{id}, the
+OpenAPI docs at /docs (served from a bundled Swagger UI: no internet access needed).
 """
 
 from __future__ import annotations
@@ -21,6 +22,7 @@ from fastapi import FastAPI
 from app.api import errors
 from app.api.context import AppContext
 from app.api.router import api_router
+from app.api.routes import web
 from app.core.config import Settings
 from app.core.security import load_or_create_secret
 from app.jobs.runner import JobRunner
@@ -110,7 +112,12 @@ def create_app(settings: Settings | None = None) -> FastAPI:
             context.close()
             sys.stdout.flush()
 
-    app = FastAPI(title="cuffguard", version="0.1.0", description=DESCRIPTION, lifespan=lifespan)
+    app = FastAPI(
+        title="cuffguard", version="0.1.0", description=DESCRIPTION, lifespan=lifespan, docs_url=None, redoc_url=None
+    )
     errors.install(app)
     app.include_router(api_router)
+    app.include_router(web.router)
+    app.mount(web.DOCS_ASSETS, web.swagger_assets, name="docs-assets")
+    app.mount("/web", web.WebFiles(), name="web")
     return app

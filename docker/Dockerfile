@@ -10,9 +10,11 @@ COPY pyproject.toml README.md ./
 COPY controller controller
 COPY app app
 COPY profiles profiles
+COPY web web
 RUN pip install --no-cache-dir . && useradd --system --home-dir /data cuffguard \
     && mkdir -p /data && chown cuffguard /data
 ENV CUFFGUARD_PROFILES=/opt/cuffguard/profiles \
+    CUFFGUARD_WEB=/opt/cuffguard/web \
     CUFFGUARD_HOST=0.0.0.0 \
     CUFFGUARD_PORT=8000 \
     CUFFGUARD_DATA=/data

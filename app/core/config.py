@@ -10,6 +10,7 @@
     CUFFGUARD_ADMIN_USERNAME     the clinician account created on first start (default clinician)
     CUFFGUARD_ADMIN_PASSWORD     its password (>= 8 characters); default: a random one-time password, printed once
     CUFFGUARD_PROFILES           where the shipped profiles are (the demo patient is imported on first start)
+    CUFFGUARD_WEB                where the browser pages are (default web/ beside the code)
 
 There is no default secret and no default password. A given secret or password that is a known placeholder
 ("changethis", ...) or too short is refused outside development.
@@ -24,7 +25,7 @@ from typing import Literal, Self
 
 from pydantic import BaseModel, ConfigDict, Field, SecretStr, model_validator
 
-from app.cli_common import profiles_dir
+from app.cli_common import profiles_dir, web_dir
 
 PLACEHOLDER_SECRETS = frozenset({"changethis", "changeme", "secret", "password", "admin", "cuffguard"})
 MIN_SECRET_CHARS = 32
@@ -45,6 +46,7 @@ class Settings(BaseModel):
     admin_username: str = Field(default="clinician", min_length=1, max_length=64, pattern=r"^[A-Za-z0-9_.-]+$")
     admin_password: SecretStr | None = Field(default=None, description="first clinician's password; None: random")
     profiles_dir: Path = Field(default_factory=profiles_dir, description="shipped profiles (the demo patient)")
+    web_dir: Path = Field(default_factory=web_dir, description="the browser pages (dashboard, patient view)")
     max_upload_bytes: int = Field(default=256 * 1024 * 1024, ge=1, description="largest strain-map upload in bytes")
 
     @model_validator(mode="after")
@@ -93,6 +95,7 @@ class Settings(BaseModel):
             "admin_username": "CUFFGUARD_ADMIN_USERNAME",
             "admin_password": "CUFFGUARD_ADMIN_PASSWORD",
             "profiles_dir": "CUFFGUARD_PROFILES",
+            "web_dir": "CUFFGUARD_WEB",
         }
         values: dict[str, object] = {field: env[var] for field, var in keys.items() if env.get(var)}
         values.update({k: v for k, v in overrides.items() if v is not None})

@@ -16,9 +16,11 @@ from app.api.context import AppContext
 from app.api.deps import MAX_ID, ContextDep, CurrentUser, DbDep, SessionId, SessionOperator, user_from_token
 from app.api.routes.sessions import readable
 from app.core.errors import Conflict, NotFound, ServiceError
+from app.models.session_view import SessionView
 from app.models.sessions import ENDED
 from app.sessions.outcome import log_summary
 from app.store import sessions
+from app.store.session_view import session_view
 
 router = APIRouter(prefix="/api/sessions", tags=["sessions"])
 CHUNK = 1 << 20
@@ -66,6 +68,15 @@ def session_summary(session_id: SessionId, user: CurrentUser, context: ContextDe
     if summary is None:
         raise Conflict(f"session {row.id}'s log has no data yet")
     return summary
+
+
+@router.get("/{session_id}/view", response_model=SessionView, responses={409: {"description": "maps gone"}})
+async def view(session_id: SessionId, user: CurrentUser, db: DbDep) -> SessionView:
+    """What the patient view draws: the session's strain maps (max over tendons, percent, 0.01 % steps) and
+    the zones its current threshold gives, per AR map (the control process's own zone computation). Fetch it
+    again when the telemetry's `zones_version` changes (a threshold change)."""
+    row = readable(db, session_id, user)
+    return await run_in_threadpool(session_view, row)
 
 
 def _status(context: AppContext, token: str | None, session_id: int) -> str:

@@ -1,0 +1,81 @@
+// Shared by the pages: the bearer token (kept in sessionStorage: gone when the tab closes), API calls that
+// send it, and the login form. No framework and no build step: the server serves these files as they are.
+
+const TOKEN_KEY = "cuffguard.token";
+
+export function token() {
+  return sessionStorage.getItem(TOKEN_KEY);
+}
+
+export class ApiError extends Error {
+  constructor(status, message) {
+    super(message);
+    this.status = status;
+  }
+}
+
+/** fetch JSON from the API with the token; ApiError with the server's message on failure. */
+export async function api(path, options = {}) {
+  const headers = { ...(options.headers || {}) };
+  if (token()) headers.Authorization = `Bearer ${token()}`;
+  if (options.json !== undefined) {
+    headers["Content-Type"] = "application/json";
+    options = { ...options, body: JSON.stringify(options.json) };
+  }
+  const response = await fetch(path, { ...options, headers });
+  if (!response.ok) {
+    let message = `${response.status} ${response.statusText}`;
+    try {
+      const body = await response.json();
+      if (body && typeof body.detail === "string") message = body.detail;
+      else if (body && Array.isArray(body.detail)) message = body.detail.map((d) => d.msg).join("; ");
+    } catch (_) {
+      /* not JSON: keep the status line */
+    }
+    if (response.status === 401) sessionStorage.removeItem(TOKEN_KEY);
+    throw new ApiError(response.status, message);
+  }
+  return response.status === 204 ? null : response.json();
+}
+
+/** Show the login form in `box` until a login succeeds; resolves then. */
+export function login(box) {
+  box.hidden = false;
+  const form = box.querySelector("form");
+  const error = box.querySelector(".error");
+  return new Promise((resolve) => {
+    form.onsubmit = async (event) => {
+      event.preventDefault();
+      error.textContent = "";
+      const data = new FormData(form);
+      try {
+        const response = await fetch("/api/auth/token", { method: "POST", body: new URLSearchParams(data) });
+        const body = await response.json();
+        if (!response.ok) throw new Error(typeof body.detail === "string" ? body.detail : "login failed");
+        sessionStorage.setItem(TOKEN_KEY, body.access_token);
+        box.hidden = true;
+        resolve();
+      } catch (e) {
+        error.textContent = e.message;
+      }
+    };
+  });
+}
+
+export function logout() {
+  sessionStorage.removeItem(TOKEN_KEY);
+  location.reload();
+}
+
+/** Run `start` once logged in; a 401 later (expired token) shows the login again and restarts. */
+export async function withLogin(box, start) {
+  for (;;) {
+    if (!token()) await login(box);
+    try {
+      await start();
+      return;
+    } catch (e) {
+      if (!(e instanceof ApiError && e.status === 401)) throw e;
+    }
+  }
+}

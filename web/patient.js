@@ -1,0 +1,327 @@
+// The patient view: the strain map for the current axial rotation, the unsafe zones on it, the patient's
+// position and the guiding reference, redrawn every animation frame from the latest telemetry message.
+//
+// Data: GET /api/sessions/{id}/view (maps and zones; fetched again when the telemetry's zones_version
+// changes) and the WebSocket /api/sessions/{id}/live (50 messages/s). Angles in degrees, strain in percent.
+// window.cuffguardView exposes counters (frames, messages, ...) for the browser tests and for debugging.
+
+import { api, ApiError, token, withLogin } from "/web/common.js";
+
+const sessionId = Number(location.pathname.split("/").filter(Boolean).pop());
+const canvas = document.getElementById("map");
+const ctx = canvas.getContext("2d");
+const MARGIN = { left: 56, right: 16, top: 16, bottom: 44 };
+const TRAIL_S = 2.0;
+const ENDED = new Set(["finished", "stopped", "safe_state", "failed"]);
+
+const stats = { frames: 0, messages: 0, mapIndex: null, zonesDrawn: 0, alpha: null, state: null, ended: false, error: null };
+window.cuffguardView = stats;
+
+let view = null; // the SessionView
+let zonesVersion = null;
+let latest = null; // the newest telemetry message
+let trail = []; // [{t, pe, se, map}]
+let mapImages = new Map(); // map index -> offscreen canvas (one pixel per grid point)
+let session = null;
+
+// ---- colours: below the threshold blue -> teal -> pale yellow; above it orange -> deep red --------------
+const BELOW = [[27, 58, 92], [44, 165, 141], [233, 227, 140]];
+const ABOVE = [[242, 140, 40], [178, 24, 43]];
+
+function mix(stops, t) {
+  t = Math.min(Math.max(t, 0), 1) * (stops.length - 1);
+  const i = Math.min(Math.floor(t), stops.length - 2);
+  const f = t - i;
+  return stops[i].map((c, k) => Math.round(c + (stops[i + 1][k] - c) * f));
+}
+
+function colour(strain, threshold, top) {
+  if (strain === null || !Number.isFinite(strain)) return [90, 90, 90];
+  if (strain <= threshold) return mix(BELOW, strain / threshold);
+  return mix(ABOVE, (strain - threshold) / Math.max(top - threshold, 1e-6));
+}
+
+// ---- geometry: PE to the right, SE up, the same pixels per degree on both axes ---------------------------
+function frame() {
+  const step = (a) => (a.length > 1 ? a[1] - a[0] : 4);
+  const pe0 = view.pe_deg[0] - step(view.pe_deg) / 2;
+  const pe1 = view.pe_deg[view.pe_deg.length - 1] + step(view.pe_deg) / 2;
+  const se0 = view.se_deg[0] - step(view.se_deg) / 2;
+  const se1 = view.se_deg[view.se_deg.length - 1] + step(view.se_deg) / 2;
+  const w = canvas.width - MARGIN.left - MARGIN.right;
+  const h = canvas.height - MARGIN.top - MARGIN.bottom;
+  const s = Math.min(w / (pe1 - pe0), h / (se1 - se0));
+  const x = (pe) => MARGIN.left + (pe - pe0) * s;
+  const y = (se) => MARGIN.top + (se1 - se) * s;
+  return { pe0, pe1, se0, se1, s, x, y };
+}
+
+function threshold() {
+  return view.threshold.overall_percent;
+}
+
+function mapImage(index) {
+  if (mapImages.has(index)) return mapImages.get(index);
+  const nPe = view.pe_deg.length;
+  const nSe = view.se_deg.length;
+  const off = document.createElement("canvas");
+  off.width = nPe;
+  off.height = nSe;
+  const c = off.getContext("2d");
+  const img = c.createImageData(nPe, nSe);
+  const strain = view.strain_max[index];
+  for (let j = 0; j < nPe; j++) {
+    for (let k = 0; k < nSe; k++) {
+      const [r, g, b] = colour(strain[j][k], threshold(), view.strain_top);
+      const p = ((nSe - 1 - k) * nPe + j) * 4; // row 0 is the highest SE
+      img.data[p] = r;
+      img.data[p + 1] = g;
+      img.data[p + 2] = b;
+      img.data[p + 3] = 255;
+    }
+  }
+  c.putImageData(img, 0, 0);
+  mapImages.set(index, off);
+  return off;
+}
+
+function drawEllipse(f, zone) {
+  // inside: d^T A d < 1, A symmetric positive definite (degrees); semi-axes 1/sqrt(eigenvalues)
+  const [[a, b], [, c]] = zone.A;
+  const mean = (a + c) / 2;
+  const root = Math.sqrt(((a - c) / 2) ** 2 + b * b);
+  const l1 = mean + root;
+  const l2 = Math.max(mean - root, 1e-12);
+  const theta = 0.5 * Math.atan2(2 * b, a - c); // direction of the l1 eigenvector
+  ctx.save();
+  ctx.translate(f.x(zone.center[0]), f.y(zone.center[1]));
+  ctx.scale(f.s, -f.s);
+  ctx.rotate(theta);
+  ctx.beginPath();
+  ctx.ellipse(0, 0, 1 / Math.sqrt(l1), 1 / Math.sqrt(l2), 0, 0, 2 * Math.PI);
+  ctx.restore();
+  ctx.fillStyle = "rgba(210, 210, 210, 0.45)";
+  ctx.fill();
+  ctx.setLineDash([6, 4]);
+  ctx.strokeStyle = "#ffffff";
+  ctx.lineWidth = 1.5;
+  ctx.stroke();
+  ctx.setLineDash([]);
+}
+
+function drawAxes(f) {
+  ctx.fillStyle = "#9aa7b4";
+  ctx.strokeStyle = "rgba(255, 255, 255, 0.15)";
+  ctx.font = "12px system-ui, sans-serif";
+  ctx.textAlign = "center";
+  for (let pe = Math.ceil(f.pe0 / 20) * 20; pe <= f.pe1; pe += 20) {
+    ctx.fillText(`${pe}°`, f.x(pe), f.y(f.se0) + 16);
+  }
+  ctx.fillText("plane of elevation", f.x((f.pe0 + f.pe1) / 2), f.y(f.se0) + 34);
+  ctx.textAlign = "right";
+  for (let se = Math.ceil(f.se0 / 20) * 20; se <= f.se1; se += 20) {
+    ctx.fillText(`${se}°`, f.x(f.pe0) - 6, f.y(se) + 4);
+  }
+  ctx.save();
+  ctx.translate(14, f.y((f.se0 + f.se1) / 2));
+  ctx.rotate(-Math.PI / 2);
+  ctx.textAlign = "center";
+  ctx.fillText("shoulder elevation", 0, 0);
+  ctx.restore();
+}
+
+function drawRangeOfMotion(f) {
+  const [peLo, peHi] = view.range_of_motion.pe_deg;
+  const [seLo, seHi] = view.range_of_motion.se_deg;
+  ctx.fillStyle = "rgba(0, 0, 0, 0.55)";
+  ctx.beginPath();
+  ctx.rect(f.x(f.pe0), f.y(f.se1), f.x(f.pe1) - f.x(f.pe0), f.y(f.se0) - f.y(f.se1));
+  ctx.rect(f.x(Math.max(peLo, f.pe0)), f.y(Math.min(seHi, f.se1)), f.x(Math.min(peHi, f.pe1)) - f.x(Math.max(peLo, f.pe0)),
+    f.y(Math.max(seLo, f.se0)) - f.y(Math.min(seHi, f.se1)));
+  ctx.fill("evenodd"); // dims what the range of motion excludes
+}
+
+function draw() {
+  stats.frames += 1;
+  ctx.clearRect(0, 0, canvas.width, canvas.height);
+  if (!view) return;
+  const f = frame();
+  const index = latest && Number.isInteger(latest.map_index) ? latest.map_index : nearestMap(latest && latest.alpha);
+  stats.mapIndex = index;
+  ctx.imageSmoothingEnabled = false;
+  ctx.drawImage(mapImage(index), f.x(f.pe0), f.y(f.se1), f.x(f.pe1) - f.x(f.pe0), f.y(f.se0) - f.y(f.se1));
+  drawRangeOfMotion(f);
+  ctx.save();
+  ctx.beginPath();
+  ctx.rect(f.x(f.pe0), f.y(f.se1), f.x(f.pe1) - f.x(f.pe0), f.y(f.se0) - f.y(f.se1));
+  ctx.clip(); // zones and the trail stay on the map
+  const zones = view.zones[index] || [];
+  zones.forEach((z) => drawEllipse(f, z));
+  stats.zonesDrawn = zones.length;
+  drawTrail(f, index);
+  ctx.restore();
+  drawAxes(f);
+  if (latest && latest.alpha) drawPose(f, latest);
+}
+
+function nearestMap(alpha) {
+  const ar = alpha ? alpha[0] : 0;
+  let best = 0;
+  view.ar_deg.forEach((a, i) => {
+    if (Math.abs(a - ar) < Math.abs(view.ar_deg[best] - ar)) best = i;
+  });
+  return best;
+}
+
+function drawTrail(f, index) {
+  const points = trail.filter((p) => p.map === index);
+  if (points.length < 2) return;
+  ctx.strokeStyle = "rgba(255, 255, 255, 0.55)";
+  ctx.lineWidth = 2;
+  ctx.beginPath();
+  points.forEach((p, i) => (i ? ctx.lineTo(f.x(p.pe), f.y(p.se)) : ctx.moveTo(f.x(p.pe), f.y(p.se))));
+  ctx.stroke();
+}
+
+function drawPose(f, m) {
+  const [, pe, se] = m.alpha;
+  if (m.unsafe && m.alpha_ref) {
+    const [, peRef, seRef] = m.alpha_ref;
+    ctx.strokeStyle = "#ff7043";
+    ctx.lineWidth = 3;
+    ctx.beginPath();
+    ctx.moveTo(f.x(pe), f.y(se));
+    ctx.lineTo(f.x(peRef), f.y(seRef));
+    ctx.stroke();
+    ctx.beginPath();
+    ctx.arc(f.x(peRef), f.y(seRef), 9, 0, 2 * Math.PI);
+    ctx.lineWidth = 3;
+    ctx.stroke(); // the guiding reference: the closest safe pose
+  }
+  ctx.beginPath();
+  ctx.arc(f.x(pe), f.y(se), 7, 0, 2 * Math.PI);
+  ctx.fillStyle = m.unsafe ? "#ff7043" : "#ffffff";
+  ctx.fill();
+  ctx.strokeStyle = "#10151c";
+  ctx.lineWidth = 2;
+  ctx.stroke();
+}
+
+function loop() {
+  draw();
+  requestAnimationFrame(loop);
+}
+
+// ---- readouts ------------------------------------------------------------------------------------------
+function setText(id, text) {
+  const el = document.getElementById(id);
+  if (el.textContent !== text) el.textContent = text;
+}
+
+function updateReadout(m) {
+  const banner = document.getElementById("banner");
+  if (stats.ended) return;
+  if (m.alpha) {
+    const index = Number.isInteger(m.map_index) ? m.map_index : nearestMap(m.alpha);
+    setText("ar", `${m.alpha[0].toFixed(0)}° (map ${view.ar_deg[index]}°)`);
+    setText("pe", `${m.alpha[1].toFixed(0)}°`);
+    setText("se", `${m.alpha[2].toFixed(0)}°`);
+  }
+  if (Number.isFinite(m.strain)) setText("strain", `${m.strain.toFixed(2)} %`);
+  let text = "Safe: move freely";
+  let kind = "";
+  if (m.state === "paused") [text, kind] = ["Paused", "stopped"];
+  else if (m.state === "holding") [text, kind] = ["Holding still (safe state)", "stopped"];
+  else if (m.state === "stopped") [text, kind] = ["Stopped", "stopped"];
+  else if (m.unsafe) [text, kind] = ["Guiding you back to a safe pose", "unsafe"];
+  banner.className = `banner ${kind}`;
+  setText("banner", text);
+}
+
+function showEnded(row) {
+  stats.ended = true;
+  const banner = document.getElementById("banner");
+  banner.className = "banner stopped";
+  banner.textContent = `Session ended: ${row.status}${row.reason ? ` (${row.reason})` : ""}`;
+  setText("connection", "ended");
+}
+
+function drawLegend() {
+  const legend = document.getElementById("legend");
+  const c = legend.getContext("2d");
+  const top = Math.max(view.strain_top, threshold() * 1.01);
+  for (let x = 0; x < legend.width; x++) {
+    const [r, g, b] = colour((x / (legend.width - 1)) * top, threshold(), top);
+    c.fillStyle = `rgb(${r},${g},${b})`;
+    c.fillRect(x, 0, 1, legend.height);
+  }
+  const tx = Math.round((threshold() / top) * (legend.width - 1));
+  c.fillStyle = "#ffffff";
+  c.fillRect(tx - 1, 0, 2, legend.height);
+  setText("legend-text", `0 … ${top.toFixed(1)} %  (white mark: threshold ${threshold()} %)`);
+  const per = view.threshold.per_tendon_percent || {};
+  const extra = Object.entries(per).map(([t, v]) => `${t} ${v} %`).join(", ");
+  setText("threshold", `${threshold()} %${extra ? ` (${extra})` : ""}`);
+}
+
+async function loadView() {
+  view = await api(`/api/sessions/${sessionId}/view`);
+  mapImages = new Map();
+  drawLegend();
+}
+
+// ---- telemetry -----------------------------------------------------------------------------------------
+function onMessage(m) {
+  stats.messages += 1;
+  stats.state = m.state;
+  if (m.zones_version !== undefined && zonesVersion !== null && m.zones_version !== zonesVersion) {
+    loadView().catch((e) => (stats.error = e.message)); // a threshold change: new zones
+  }
+  if (m.zones_version !== undefined) zonesVersion = m.zones_version;
+  latest = m;
+  stats.alpha = m.alpha || null;
+  if (m.alpha) {
+    const index = Number.isInteger(m.map_index) ? m.map_index : nearestMap(m.alpha);
+    trail.push({ t: m.t, pe: m.alpha[1], se: m.alpha[2], map: index });
+    while (trail.length && trail[0].t < m.t - TRAIL_S) trail.shift();
+  }
+  updateReadout(m);
+}
+
+function connect() {
+  const scheme = location.protocol === "https:" ? "wss" : "ws";
+  const ws = new WebSocket(`${scheme}://${location.host}/api/sessions/${sessionId}/live?token=${encodeURIComponent(token())}`);
+  ws.onopen = () => setText("connection", "live");
+  ws.onmessage = (event) => onMessage(JSON.parse(event.data));
+  ws.onclose = async (event) => {
+    setText("connection", "reconnecting…");
+    try {
+      session = await api(`/api/sessions/${sessionId}`);
+    } catch (e) {
+      stats.error = e.message;
+      setText("connection", e.message);
+      if (e instanceof ApiError && e.status === 401) location.reload();
+      return;
+    }
+    if (ENDED.has(session.status)) {
+      showEnded(session);
+      return;
+    }
+    setTimeout(connect, event.code === 1008 ? 3000 : 500);
+  };
+}
+
+async function start() {
+  session = await api(`/api/sessions/${sessionId}`);
+  setText("title", `Session ${sessionId}, patient ${session.patient_id}`);
+  await loadView();
+  document.getElementById("main").hidden = false;
+  requestAnimationFrame(loop);
+  if (ENDED.has(session.status)) showEnded(session);
+  else connect();
+}
+
+withLogin(document.getElementById("login"), start).catch((e) => {
+  stats.error = e.message;
+  setText("connection", e.message);
+});
