@@ -9,6 +9,7 @@ import statistics
 import tempfile
 import time
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -123,19 +124,77 @@ def bench_control(runs: int, quick: bool = False) -> None:
             print(f"  {name:34s} median {statistics.median(med):6.1f} us, p99 {statistics.median(p99):6.1f} us")
         log.close()
 
-        duration = 10.0 if quick else 60.0
-        print(f"\n== real-time sessions, {duration:g} s each (target < 0.1 % misses at 500 Hz)")
-        for rate in (500.0, 1000.0):
-            log_path = folder / f"rt-{rate:g}.mcap"
-            t0 = time.perf_counter()
-            outcome = run_session(_config(maps_path, log_path, rate, duration, realtime=True))
-            wall = time.perf_counter() - t0
-            data = read_log(log_path)
-            tick_us = data.field("/timing", "tick_us")
-            late_us = data.field("/timing", "late_us")
-            print(
-                f"  {rate:6g} Hz: {outcome.ticks} ticks in {wall:.1f} s wall, {outcome.deadline_misses} misses "
-                f"({100 * outcome.deadline_misses / max(outcome.ticks, 1):.3f} %); tick median "
-                f"{np.median(tick_us):.0f} us, p99 {np.percentile(tick_us, 99):.0f} us; lateness p99 "
-                f"{np.percentile(late_us, 99):.0f} us, max {late_us.max():.0f} us"
-            )
+        bench_realtime(maps_path, folder, 10.0 if quick else 60.0)
+
+
+def _burner(stop: Any) -> None:
+    while not stop.is_set():
+        sum(i * i for i in range(10_000))  # a busy normal-priority process (a browser, a map job)
+
+
+def bench_realtime(
+    maps_path: Path, folder: Path, duration: float, rates: tuple[float, ...] = (500.0, 1000.0), load: bool = False
+) -> None:
+    """Real-time sessions at normal scheduling and at SCHED_FIFO 50, side by side (alternating), optionally with
+    both cores kept busy by other processes; deadline misses are ticks late by more than half a period."""
+    import multiprocessing as mp
+
+    burners: list[Any] = []
+    stop = mp.get_context("spawn").Event()
+    if load:
+        burners = [mp.get_context("spawn").Process(target=_burner, args=(stop,), daemon=True) for _ in range(2)]
+        for b in burners:
+            b.start()
+    what = "with both cores busy (2 burner processes)" if load else "on the machine as it is"
+    print(f"\n== real-time sessions, {duration:g} s each, {what} (target < 0.1 % misses at 500 Hz)")
+    try:
+        for rate in rates:
+            misses: dict[int, float] = {}
+            for priority in (0, 50):
+                log_path = folder / f"rt-{rate:g}-{priority}.mcap"
+                cfg = _config(maps_path, log_path, rate, duration, realtime=True)
+                cfg = cfg.model_copy(update={"realtime_priority": priority})
+                t0 = time.perf_counter()
+                outcome = run_session(cfg)
+                wall = time.perf_counter() - t0
+                data = read_log(log_path)
+                sched = next(m["reason"] for _, m in data.messages["/events"] if m["kind"] == "scheduling")
+                tick_us = data.field("/timing", "tick_us")
+                late_us = data.field("/timing", "late_us")
+                misses[priority] = 100 * outcome.deadline_misses / max(outcome.ticks, 1)
+                print(
+                    f"  {rate:6g} Hz, {sched:28s}: {outcome.ticks} ticks in {wall:.1f} s, {outcome.deadline_misses} "
+                    f"misses ({misses[priority]:.3f} %); tick median {np.median(tick_us):.0f} us, p99 "
+                    f"{np.percentile(tick_us, 99):.0f} us; lateness p99 {np.percentile(late_us, 99):.0f} us, max "
+                    f"{late_us.max():.0f} us"
+                )
+                log_path.unlink()
+            if misses[50] > 0:
+                print(f"  {rate:6g} Hz: misses normal / SCHED_FIFO = {misses[0] / misses[50]:.1f}x")
+    finally:
+        stop.set()
+        for b in burners:
+            b.join(timeout=5)
+
+
+def main() -> None:
+    import argparse
+
+    parser = argparse.ArgumentParser(prog="python -m bench.control", description=__doc__)
+    parser.add_argument("--realtime-only", action="store_true", help="only the real-time sessions")
+    parser.add_argument("--seconds", type=float, default=60.0, help="length of each real-time session (s)")
+    parser.add_argument("--load", action="store_true", help="keep both cores busy with other processes")
+    parser.add_argument("--runs", type=int, default=5, help="repetitions of the step measurements")
+    args = parser.parse_args()
+    if not args.realtime_only:
+        bench_control(args.runs)
+        return
+    maps, _label = load_maps()
+    with tempfile.TemporaryDirectory() as tmp:
+        maps_path = Path(tmp) / "maps.npz"
+        maps.save(maps_path)
+        bench_realtime(maps_path, Path(tmp), args.seconds, load=args.load)
+
+
+if __name__ == "__main__":
+    main()

@@ -270,9 +270,9 @@ def test_commands_pause_resume_zones_and_stop_and_telemetry(tmp_path: Path) -> N
             if t_s >= at and at not in sent:
                 sent.add(at)
                 send_command(port, command)
-                time.sleep(0.01)  # let the datagram arrive before the next tick
-        if 1.5 < t_s < 2.9:
-            time.sleep(0.002)  # slow the simulation (1.4 s of wall time) so the zone swaps (a thread) finish
+                # let the datagram arrive; for zone swaps, let the helper process start (~2 s, the first
+                # time) and build the field (~0.3 s) while the simulated session waits
+                time.sleep(4.0 if command["command"] in ("threshold", "zones") else 0.01)
         while True:
             try:
                 received.append(json.loads(listener.recv(65536)))
@@ -349,8 +349,7 @@ def test_a_threshold_swap_while_guiding_does_not_jump_the_torque(baton_maps: Any
         if t_s >= 2.2 and not state["sent"]:  # exp3 is guided from about 1.8 s to 7.5 s on these maps
             state["sent"] = True
             send_command(port, {"command": "threshold", "threshold": 2.2})
-        if 2.2 < t_s < 2.8:
-            time.sleep(0.002)  # give the zone thread session time (0.6 s of wall time)
+            time.sleep(4.0)  # the zone helper process starts and builds the field while the simulation waits
 
     run_session(cfg, on_tick=on_tick)
     log = read_log(cfg.log_path)

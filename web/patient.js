@@ -14,7 +14,7 @@ const MARGIN = { left: 56, right: 16, top: 16, bottom: 44 };
 const TRAIL_S = 2.0;
 const ENDED = new Set(["finished", "stopped", "safe_state", "failed"]);
 
-const stats = { frames: 0, messages: 0, mapIndex: null, zonesDrawn: 0, alpha: null, state: null, ended: false, error: null };
+const stats = { frames: 0, messages: 0, mapIndex: null, lastMap: null, zonesDrawn: 0, alpha: null, state: null, ended: false, error: null };
 window.cuffguardView = stats;
 
 let view = null; // the SessionView
@@ -223,6 +223,7 @@ function updateReadout(m) {
   if (stats.ended) return;
   if (m.alpha) {
     const index = Number.isInteger(m.map_index) ? m.map_index : nearestMap(m.alpha);
+    stats.lastMap = index;
     setText("ar", `${m.alpha[0].toFixed(0)}° (map ${view.ar_deg[index]}°)`);
     setText("pe", `${m.alpha[1].toFixed(0)}°`);
     setText("se", `${m.alpha[2].toFixed(0)}°`);

@@ -72,13 +72,6 @@ class Watched:
     unresponsive: bool = False
 
 
-def _free_udp_port() -> int:
-    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
-        s.bind(("127.0.0.1", 0))
-        port: int = s.getsockname()[1]
-        return port
-
-
 def _bind_udp(port: int = 0) -> socket.socket | None:
     sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
     try:
@@ -153,17 +146,31 @@ class SessionSupervisor:
             db.refresh(row)  # as the last start left it (two starts at once: the second sees the first's)
             store.check_can_start(db, row)
             sock = _bind_udp()
-            if sock is None:
-                raise Conflict("no free UDP port for the session's telemetry")
-            telemetry_port, command_port = sock.getsockname()[1], _free_udp_port()
-            config = {**row.config, "telemetry_port": telemetry_port, "command_port": command_port}
+            command_sock = _bind_udp()
+            if sock is None or command_sock is None:
+                for s in (sock, command_sock):
+                    if s is not None:
+                        s.close()
+                raise Conflict("no free UDP port for the session's telemetry and commands")
+            # The command socket is bound here and inherited by the control process: commands sent before it
+            # has started (a stop right after the start) wait in the socket instead of being lost.
+            telemetry_port, command_port = sock.getsockname()[1], command_sock.getsockname()[1]
+            config = {**row.config, "telemetry_port": telemetry_port, "command_port": command_port,
+                      "command_fd": command_sock.fileno()}  # fmt: skip
             path = self._dir / f"{row.id}.json"
             path.write_text(json.dumps(config), encoding="utf-8")
-            with open(self._dir / f"{row.id}.out", "wb") as out, open(self._dir / f"{row.id}.err", "wb") as err:
-                proc = subprocess.Popen(
-                    [sys.executable, "-m", "controller.control", "--config", str(path)],
-                    stdin=subprocess.DEVNULL, stdout=out, stderr=err, cwd=REPO, start_new_session=True,
-                )  # fmt: skip
+            try:
+                with open(self._dir / f"{row.id}.out", "wb") as out, open(self._dir / f"{row.id}.err", "wb") as err:
+                    proc = subprocess.Popen(
+                        [sys.executable, "-m", "controller.control", "--config", str(path)],
+                        stdin=subprocess.DEVNULL, stdout=out, stderr=err, cwd=REPO, start_new_session=True,
+                        pass_fds=(command_sock.fileno(),),
+                    )  # fmt: skip
+            except BaseException:
+                sock.close()
+                raise
+            finally:
+                command_sock.close()  # the control process has its own copy
             row.status, row.pid, row.started_at = "running", proc.pid, utc_now()
             row.telemetry_port, row.command_port, row.config = telemetry_port, command_port, config
             db.commit()

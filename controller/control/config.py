@@ -71,10 +71,14 @@ class SessionConfig(BaseModel):
     duration_s: Annotated[float, Field(gt=0, le=4 * 3600)] = 30.0
     rate_hz: Annotated[float, Field(ge=200, le=1000)] = 500.0
     realtime: bool = True
+    # SCHED_FIFO priority of the loop in real time (controller.control.scheduling); 0: normal scheduling
+    realtime_priority: Annotated[int, Field(ge=0, le=99)] = 50
     log_path: Path
     telemetry_port: Annotated[int, Field(ge=1, le=65535)] | None = None  # UDP on 127.0.0.1
     telemetry_rate_hz: Annotated[float, Field(ge=30, le=200)] = 50.0
     command_port: Annotated[int, Field(ge=0, le=65535)] | None = None  # UDP on 127.0.0.1; 0: any free port
+    # an already-bound UDP command socket inherited from the launcher (the server): no command is lost at start
+    command_fd: Annotated[int, Field(ge=3, le=65535)] | None = None
     hold_s: Annotated[float, Field(ge=0.0, le=10.0)] = 1.0  # safe state: hold with high damping, then stop
     max_consecutive_misses: Annotated[int, Field(ge=1, le=1000)] = 20  # deadline budget (real time)
     # over the last second. 5 %: isolated late ticks (a few ms each) are harmless at these stiffnesses, and a

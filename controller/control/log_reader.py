@@ -101,6 +101,7 @@ def summarize(data: SessionLogData) -> dict[str, Any]:
         "duration_s": float(t[-1] - t[0]) if len(t) > 1 else 0.0,
         "ticks": len(t),
         "deadline_misses": int(timing[-1][1]["deadline_misses"]) if timing else 0,
+        "scheduling": next((e["reason"] for e in events if e["kind"] == "scheduling"), ""),
         "time_unsafe_s": float(np.sum(dt[unsafe])) if len(t) else 0.0,
         "fraction_unsafe": float(np.mean(unsafe)) if len(unsafe) else 0.0,
         "max_strain_percent": float(np.max(combined)) if len(combined) else 0.0,

@@ -20,10 +20,14 @@ log is closed normally.
 from __future__ import annotations
 
 import math
+import multiprocessing as mp
+import os
+import signal
 import threading
 import time
 from collections import deque
 from collections.abc import Callable
+from concurrent.futures import Future, ProcessPoolExecutor
 from typing import Any, NamedTuple
 
 import numpy as np
@@ -100,43 +104,89 @@ class DeadlineMonitor:
 
 
 class ZoneSwapper:
-    """Builds a new safety field off the loop (a zone set takes ~0.2 s) and hands it over at a tick boundary.
+    """Builds a new safety field in a helper process and hands it over at a tick boundary.
 
     A request is a new threshold (the zones are computed from the session's maps) or a ready zone set (its JSON
-    dict, which must be for the session's AR grid)."""
+    dict, which must be for the session's AR grid). Building a field takes ~0.3 s of Python (zones ~0.2 s, the
+    field ~0.1 s, measured on the demo maps). In a thread of this process it shared the GIL with the loop (and
+    a 200 Hz session whose threshold was changed while a browser rendered on the same machine went to the safe
+    state, 11 of 200 ticks late). So it runs in one spawned process (started on the first request, at nice +10,
+    given the maps once), which shares only the CPU; the finished field comes back pickled (~1.3 MB, ~1.4 ms
+    to load, in a thread here). The first swap of a session takes ~2 s (the helper starts), later ones ~0.3 s.
+    """
 
     def __init__(self, maps: Any, method: str, rom: RangeOfMotion | None = None) -> None:
-        self._maps = maps
-        self._method = method
-        self._rom = rom
-        self._ready: tuple[str, SafetyField | None, str] | None = None
+        self._args = (maps, method, rom)
+        self._pool: ProcessPoolExecutor | None = None
+        self._ready: tuple[str, SafetyField | None, str, bytes] | None = None
         self._lock = threading.Lock()
 
-    def _build(self, command: dict[str, Any]) -> tuple[str, SafetyField]:
-        if command["command"] == "zones":
-            zones = ZoneSet.from_dict(command.get("zones") or {})
-            if len(zones) != len(self._maps.ar) or not np.array_equal(zones.ar, self._maps.ar):
-                raise ZoneError("the zone set is for another AR grid than the session's maps")
-            return f"zone set for threshold {zones.threshold}", SafetyField(zones, rom=self._rom)
-        threshold = command.get("threshold")
-        return f"threshold {threshold}", make_field(self._maps, threshold, self._method, self._rom)
-
     def request(self, command: dict[str, Any]) -> None:
-        def work() -> None:
+        """Start building the field of `command`; returns at once. The submit runs in a thread of its own:
+        starting the helper writes the maps to its pipe, which blocks until the new process has imported its
+        modules (1.1 s measured: a tick that long when it ran in the loop)."""
+        threading.Thread(target=self._submit, args=(command,), name="zone-submit", daemon=True).start()
+
+    def _submit(self, command: dict[str, Any]) -> None:
+        label = f"{command.get('command')} {command.get('threshold', '')}".strip()
+        with self._lock:
+            if self._pool is None:
+                ctx = mp.get_context("spawn")
+                self._pool = ProcessPoolExecutor(1, mp_context=ctx, initializer=_zone_worker_init, initargs=self._args)
+            pool = self._pool
+
+        def done(future: Future[tuple[str, SafetyField, bytes]]) -> None:
             try:
-                label, field = self._build(command)
-                ready: tuple[str, SafetyField | None, str] = (label, field, "")
+                name, field, zones_json = future.result()
+                ready: tuple[str, SafetyField | None, str, bytes] = (name, field, "", zones_json)
             except (ControllerError, ValueError, TypeError) as exc:
-                ready = (str(command.get("command")), None, str(exc))
+                ready = (label, None, str(exc), b"")
+            except Exception as exc:  # the helper process died or could not start: refuse this swap, go on
+                ready = (label, None, f"zone helper failed: {type(exc).__name__}: {exc}", b"")
             with self._lock:
                 self._ready = ready
 
-        threading.Thread(target=work, name="zone-swap", daemon=True).start()
+        try:
+            pool.submit(_zone_worker_build, command).add_done_callback(done)
+        except Exception as exc:  # the helper could not start (or was shut down): refuse this swap, go on
+            with self._lock:
+                self._ready = (label, None, f"zone helper failed: {type(exc).__name__}: {exc}", b"")
 
-    def take(self) -> tuple[str, SafetyField | None, str] | None:
+    def take(self) -> tuple[str, SafetyField | None, str, bytes] | None:
+        """(label, field or None, error, the zone set's JSON) of the newest finished request, once."""
         with self._lock:
             ready, self._ready = self._ready, None
         return ready
+
+    def close(self) -> None:
+        with self._lock:
+            pool, self._pool = self._pool, None
+        if pool is not None:
+            pool.shutdown(wait=False, cancel_futures=True)
+
+
+_zone_worker_args: tuple[Any, str, RangeOfMotion | None] | None = None
+
+
+def _zone_worker_init(maps: Any, method: str, rom: RangeOfMotion | None) -> None:
+    global _zone_worker_args
+    os.nice(10)  # below the control loop, which it shares the machine with
+    signal.signal(signal.SIGINT, signal.SIG_IGN)  # the control process handles Ctrl-C
+    _zone_worker_args = (maps, method, rom)
+
+
+def _zone_worker_build(command: dict[str, Any]) -> tuple[str, SafetyField, bytes]:
+    assert _zone_worker_args is not None
+    maps, method, rom = _zone_worker_args
+    if command["command"] == "zones":
+        zones = ZoneSet.from_dict(command.get("zones") or {})
+        if len(zones) != len(maps.ar) or not np.array_equal(zones.ar, maps.ar):
+            raise ZoneError("the zone set is for another AR grid than the session's maps")
+        field = SafetyField(zones, rom=rom)
+        return f"zone set for threshold {zones.threshold}", field, field.zones.to_json().encode()
+    threshold = command.get("threshold")
+    field = make_field(maps, threshold, method, rom)
+    return f"threshold {threshold}", field, field.zones.to_json().encode()
 
 
 def make_field(maps: Any, threshold: Any, method: str, rom: RangeOfMotion | None = None) -> SafetyField:
@@ -159,7 +209,9 @@ def run_loop(
     deadline = DeadlineMonitor(dt, config.max_consecutive_misses, config.max_miss_fraction)
     telemetry = TelemetryPublisher(("127.0.0.1", config.telemetry_port) if config.telemetry_port else None,
                                    config.telemetry_rate_hz)  # fmt: skip
-    commands = CommandReceiver(("127.0.0.1", config.command_port) if config.command_port is not None else None)
+    commands = CommandReceiver(
+        ("127.0.0.1", config.command_port) if config.command_port is not None else None, fd=config.command_fd
+    )
     swapper = ZoneSwapper(maps, config.zone_method, config.rom())
     state, reason, safe, hold_until, zones_version = RUNNING, "", False, math.inf, 1
     ticks, t_s, t_first = 0, 0.0, None
@@ -218,15 +270,14 @@ def run_loop(
                     swapper.request(cmd)
             swapped = swapper.take()
             if swapped is not None:
-                label, field, error = swapped
+                label, field, error, zones_json = swapped
                 if field is None:
                     event("warning", f"zone swap refused ({label})", error)
                 else:
                     controller.swap_field(field)
                     zones_version += 1
                     event("zones", label, f"zones version {zones_version}")
-                    log.add_attachment(f"zones-v{zones_version}.json", "application/json",
-                                       field.zones.to_json().encode(), t_s)  # fmt: skip
+                    log.add_attachment(f"zones-v{zones_version}.json", "application/json", zones_json, t_s)
             if state == RUNNING and t_s - t_first >= config.duration_s:
                 enter_hold("duration", False, q)
             result: TickResult | None = None
@@ -302,6 +353,7 @@ def run_loop(
     finally:
         telemetry.close()
         commands.close()
+        swapper.close()
     event("stop", reason or "stopped")
     return SessionOutcome(reason, safe, ticks, deadline.misses, (t_s - t_first) if t_first is not None else 0.0)
 

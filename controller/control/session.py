@@ -23,6 +23,7 @@ from controller.control.controller import SafetyController, TickResult
 from controller.control.guard import CommandGuard
 from controller.control.process import SessionOutcome, make_field, run_loop
 from controller.control.records import TickMessageBuilder
+from controller.control.scheduling import enter_realtime, leave_realtime
 from controller.control.session_log import SessionLog, SessionLogError
 from controller.control.strain_probe import StrainProbe
 from controller.impedance import ImpedanceLaw, StiffnessProfile, WrenchLimits
@@ -118,8 +119,8 @@ def run_session(
         "config.json": ("application/json", config.model_dump_json(indent=2).encode()),
         "zones-v1.json": ("application/json", controller.field.zones.to_json().encode()),
     }
-    # Threads that remain in this process (the zone swap, tqdm's monitor) hand the GIL back every 0.2 ms
-    # instead of 5 ms, so the loop never waits long behind them.
+    # Threads that remain in this process (the zone helper's result handler, tqdm's monitor) hand the GIL
+    # back every 0.2 ms instead of 5 ms, so the loop never waits long behind them.
     switch_interval = sys.getswitchinterval()
     sys.setswitchinterval(0.0002)
     try:
@@ -131,9 +132,12 @@ def run_session(
         gc.freeze()
         gc_was_enabled = gc.isenabled()
         gc.disable()
+        scheduling = enter_realtime(config.realtime_priority) if config.realtime else "normal (simulated)"
+        log.write("/events", 0.0, {"kind": "scheduling", "state": "running", "reason": scheduling, "detail": ""})
         try:
             outcome = run_loop(config, backend, controller, log, maps, stop_flag=stop_flag, on_tick=on_tick)
         finally:
+            leave_realtime()
             if gc_was_enabled:
                 gc.enable()
             gc.unfreeze()

@@ -20,6 +20,8 @@ from typing import Any
 
 import msgspec
 
+from controller.errors import ControllerError
+
 _ENCODER = msgspec.json.Encoder()
 COMMANDS = ("pause", "resume", "stop", "threshold", "zones")
 
@@ -59,15 +61,26 @@ class TelemetryPublisher:
 
 
 class CommandReceiver:
-    """Binds UDP `address` (host, port; port 0 picks a free one, see .port) and returns pending commands."""
+    """Binds UDP `address` (host, port; port 0 picks a free one, see .port), or takes the bound UDP socket of
+    file descriptor `fd` (inherited from the launcher, which bound it before starting this process, so that
+    no command sent right after the start is lost), and returns pending commands."""
 
-    def __init__(self, address: tuple[str, int] | None) -> None:
+    def __init__(self, address: tuple[str, int] | None, fd: int | None = None) -> None:
         self._sock: socket.socket | None = None
         self.port: int | None = None
         self.rejected = 0
-        if address is not None:
+        if fd is not None:
+            try:
+                self._sock = socket.socket(fileno=fd)
+            except OSError as exc:
+                raise ControllerError(f"command_fd {fd} is not an open socket ({exc.strerror})") from exc
+            if self._sock.type != socket.SOCK_DGRAM:
+                self._sock.detach()
+                raise ControllerError(f"command_fd {fd} is not a UDP socket")
+        elif address is not None:
             self._sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
             self._sock.bind(address)
+        if self._sock is not None:
             self._sock.setblocking(False)
             self.port = self._sock.getsockname()[1]
 

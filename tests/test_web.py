@@ -1,0 +1,148 @@
+"""The browser side in a real headless Chromium against a real server: the OpenAPI docs with no internet,
+the dashboard, and the patient view following a live session (map, zones, position, threshold change, end)."""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Iterator
+from typing import Any
+
+import httpx
+import pytest
+from api_server import ADMIN_PASSWORD, DEMO_MAPS, ServerProcess
+from browser import Page, chromium  # noqa: F401  (a fixture)
+from test_api_sessions import wait_status
+
+pytest_plugins = ("conftest_api",)
+ENDED = ("finished", "failed", "safe_state")
+# Simulated as fast as it goes, long enough for the test, stopped at its end: the view works the same, and a
+# shared machine's stalls (80 ms seen, the host's) cannot end it in the safe state for deadline misses. The
+# dashboard's session runs in real time.
+LIVE = {"patient_id": 1, "scenario": "exp3", "realtime": False, "duration_s": 3600.0, "rate_hz": 200.0}
+
+
+@pytest.fixture
+def page(chromium: Any) -> Iterator[Page]:  # noqa: F811
+    p = Page(chromium)
+    yield p
+    p.close()
+
+
+@pytest.fixture
+def live_session(api: httpx.Client) -> Iterator[int]:
+    sid = api.post("/api/sessions", json=LIVE).json()["id"]
+    assert api.post(f"/api/sessions/{sid}/start").status_code == 200
+    yield sid
+    api.post(f"/api/sessions/{sid}/stop")
+    wait_status(api, sid, ENDED)
+
+
+def view_state(page: Page) -> dict[str, Any]:
+    return dict(page.page.evaluate("({...window.cuffguardView})"))
+
+
+def wait_view(page: Page, condition: str, timeout_s: float = 20.0) -> dict[str, Any]:
+    """The view's counters once `condition` (JavaScript) holds; on a timeout, an error that shows them."""
+    from playwright.sync_api import TimeoutError as PlaywrightTimeout
+
+    try:
+        page.page.wait_for_function(f"window.cuffguardView && ({condition})", timeout=timeout_s * 1000)
+    except PlaywrightTimeout:
+        banner = page.page.locator("#banner").inner_text()
+        raise AssertionError(f"not {condition!r} in {timeout_s} s: {view_state(page)}, banner {banner!r}") from None
+    return view_state(page)
+
+
+def test_api_docs_render_with_no_internet(page: Page, server: ServerProcess) -> None:
+    operations = sum(len(p) for p in httpx.get(f"{server.url}/openapi.json").json()["paths"].values())
+    page.page.goto(f"{server.url}/docs")
+    page.page.wait_for_selector(".opblock", timeout=20000)
+    assert page.page.locator(".opblock").count() == operations
+    assert page.external == [] and page.errors == []
+
+
+def test_dashboard_lists_patients_and_sessions_and_starts_a_simulated_session(
+    page: Page, server: ServerProcess, api: httpx.Client
+) -> None:
+    page.page.goto(f"{server.url}/")
+    page.login("nobody", "wrong-password")
+    page.page.wait_for_selector("#login .error:not(:empty)")
+    assert page.page.locator("#main").is_hidden()
+    assert page.errors == ["console: Failed to load resource: the server responded with a status of 401 (Unauthorized)"]
+    page.errors.clear()
+    page.login("clinician", ADMIN_PASSWORD)
+    page.page.wait_for_selector("#patients tbody tr")
+    assert "Demo Patient" in page.page.locator("#patients").inner_text()
+    page.page.get_by_role("button", name="Start a simulated session").first.click()
+    page.page.wait_for_url("**/patient/*", timeout=20000)
+    sid = int(page.page.url.rstrip("/").split("/")[-1])
+    try:
+        assert api.get(f"/api/sessions/{sid}").json()["status"] in ("running", *ENDED)
+        wait_view(page, "window.cuffguardView.messages > 10")  # the token carried over: no second login
+    finally:
+        api.post(f"/api/sessions/{sid}/stop")
+        wait_status(api, sid, ENDED)
+    assert page.external == [] and page.errors == []
+
+
+def test_patient_view_follows_the_live_session(
+    page: Page, server: ServerProcess, api: httpx.Client, live_session: int
+) -> None:
+    sid = live_session
+    view = api.get(f"/api/sessions/{sid}/view").json()
+    page.page.goto(f"{server.url}/patient/{sid}")
+    page.login("clinician", ADMIN_PASSWORD)
+    state = wait_view(page, "window.cuffguardView.messages > 20 && window.cuffguardView.alpha")
+    # the map drawn is the telemetry's, with that map's zones; the readout shows the telemetry's angles
+    assert state["mapIndex"] is not None and state["zonesDrawn"] == len(view["zones"][state["mapIndex"]])
+    shown = page.page.evaluate(  # in one task: the readout and the state it was written from
+        "({alpha: window.cuffguardView.alpha, map: window.cuffguardView.lastMap,"
+        " text: document.querySelector('.readout').innerText})"
+    )
+    ar, pe, se = shown["alpha"]
+    assert f"{ar:.0f}° (map {view['ar_deg'][shown['map']]:g}°)" in shown["text"]
+    assert f"{pe:.0f}°" in shown["text"] and f"{se:.0f}°" in shown["text"]
+    frames = state["frames"]
+    time.sleep(1.0)
+    later = view_state(page)
+    assert later["frames"] > frames and later["messages"] > state["messages"]  # redrawn, still live
+    # the canvas shows the map: many colours, not a blank frame
+    colours = page.page.evaluate(
+        """() => { const c = document.getElementById('map'); const d = c.getContext('2d')
+                     .getImageData(0, 0, c.width, c.height).data; const s = new Set();
+                   for (let i = 0; i < d.length; i += 4 * 97) s.add(d[i] << 16 | d[i + 1] << 8 | d[i + 2]);
+                   return s.size; }"""
+    )
+    assert colours > 50
+
+    # a threshold change while running: new zones in the control process (zones_version) and on the screen
+    before = sum(len(z) for z in view["zones"])
+    assert api.put(f"/api/sessions/{sid}/threshold", json={"overall_percent": 1.0}).status_code == 200
+    changed = api.get(f"/api/sessions/{sid}/view").json()
+    assert sum(len(z) for z in changed["zones"]) != before
+    state = wait_view(page, "window.cuffguardView.messages > 0 && document.getElementById('threshold')"
+                      ".textContent.startsWith('1 %')")  # fmt: skip
+    state = wait_view(page, f"window.cuffguardView.zonesDrawn === {changed['zones']}[window.cuffguardView.mapIndex]"
+                      ".length")  # fmt: skip
+
+    # at 1 % much of the map is unsafe: the patient is guided, and the view says so
+    wait_view(page, "document.getElementById('banner').textContent.startsWith('Guiding')")
+
+    api.post(f"/api/sessions/{sid}/stop")
+    wait_status(api, sid, ENDED)
+    wait_view(page, "window.cuffguardView.ended")
+    assert page.page.locator("#banner").inner_text().startswith("Session ended: finished")
+    assert page.external == [] and page.errors == []
+
+
+def test_view_api_matches_the_control_process_zones(api: httpx.Client, live_session: int) -> None:
+    from controller.strainmap import StrainMapSet
+    from controller.zones import compute_zones
+
+    view = api.get(f"/api/sessions/{live_session}/view").json()
+    maps = StrainMapSet.load(DEMO_MAPS)  # the demo patient's maps, imported on the server's first start
+    assert view["ar_deg"] == maps.ar.tolist() and view["tendons"] == list(maps.tendons)
+    expected = compute_zones(maps, 2.4, "mvee")
+    assert [len(z) for z in view["zones"]] == [len(expected[i]) for i in range(len(maps.ar))]
+    assert view["strain_max"][3][4][5] == pytest.approx(maps.combined()[3, 4, 5], abs=0.005)
+    assert view["threshold"]["overall_percent"] == 2.4 and view["zone_method"] == "mvee"
