@@ -214,3 +214,14 @@ def test_roles(api: httpx.Client, server: ServerProcess, patient_with_maps: tupl
     for bad in (2**70, 999999):
         with pytest.raises(InvalidStatus):
             connect(live_url(server, bad, token_of(api)), open_timeout=10)
+
+
+def test_a_stop_right_after_the_start_is_not_lost(api: httpx.Client) -> None:
+    # the command socket exists before the control process does (the server binds it, the process inherits
+    # it): a stop sent while the process still imports its modules waits for it
+    sid = api.post("/api/sessions", json={**DEMO, "realtime": False, "duration_s": 600.0}).json()["id"]
+    assert api.post(f"/api/sessions/{sid}/start").json()["status"] == "running"
+    assert api.post(f"/api/sessions/{sid}/stop").json()["status"] == "stopping"
+    done = wait_status(api, sid, ("finished", "failed", "safe_state"), timeout_s=20.0)
+    assert done["status"] == "finished" and done["reason"] == "operator stop", done
+    assert done["summary"]["duration_s"] < 5.0  # stopped at its first ticks, not after 600 s

@@ -17,6 +17,7 @@ from controller.control.modes import ExerciseMode, ModeError
 from controller.control.process import DeadlineMonitor
 from controller.control.strain_probe import StrainProbe
 from controller.control.telemetry import CommandReceiver, TelemetryPublisher, send_command
+from controller.errors import ControllerError
 from controller.strainmap import StrainMapSet
 
 DEMO = StrainMapSet.load(Path(__file__).resolve().parents[1] / "profiles" / "demo" / "strainmaps.npz")
@@ -86,3 +87,52 @@ def test_every_channel_has_a_json_schema() -> None:
     for topic, model in CHANNELS.items():
         schema = model.model_json_schema()
         assert schema["type"] == "object" and schema["properties"], topic
+
+
+def test_commands_through_an_inherited_socket_wait_until_the_receiver_exists() -> None:
+    launcher = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    launcher.bind(("127.0.0.1", 0))
+    port = launcher.getsockname()[1]
+    send_command(port, {"command": "stop"})  # before the control process has a receiver: queued, not lost
+    receiver = CommandReceiver(None, fd=launcher.detach())
+    try:
+        assert receiver.port == port
+        time.sleep(0.05)
+        assert receiver.poll() == [{"command": "stop"}]
+    finally:
+        receiver.close()
+    with pytest.raises(ControllerError, match="not an open socket"):
+        CommandReceiver(None, fd=987)
+    with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as tcp, pytest.raises(ControllerError, match="not a UDP"):
+        CommandReceiver(None, fd=tcp.fileno())
+
+
+SCHEDULING_PROBE = """
+import json, os, subprocess, sys
+from controller.control.scheduling import enter_realtime, leave_realtime
+got = enter_realtime(int(sys.argv[1]))
+policy = os.sched_getscheduler(0)
+child = subprocess.run([sys.executable, "-c", "import os; print(os.sched_getscheduler(0))"],
+                       capture_output=True, text=True, check=True).stdout.strip()
+leave_realtime()
+print(json.dumps([got, policy, int(child), os.sched_getscheduler(0)]))
+"""
+
+
+@pytest.mark.parametrize("priority", [0, 50])
+def test_real_time_scheduling_of_the_loop_and_normal_children(priority: int) -> None:
+    import json
+    import os
+    import subprocess
+    import sys
+
+    out = subprocess.run([sys.executable, "-c", SCHEDULING_PROBE, str(priority)], capture_output=True, text=True,
+                         check=True, cwd=Path(__file__).resolve().parents[1]).stdout  # fmt: skip
+    got, policy, child, after = json.loads(out)
+    if priority == 0:
+        assert got == "normal (real-time priority off)" and policy == os.SCHED_OTHER
+    elif got.startswith("normal (no permission"):  # without CAP_SYS_NICE: it says so and goes on
+        assert policy == os.SCHED_OTHER
+    else:
+        assert got == "SCHED_FIFO 50" and policy == os.SCHED_FIFO | os.SCHED_RESET_ON_FORK
+    assert child == os.SCHED_OTHER and after == os.SCHED_OTHER  # what it starts, and itself afterwards

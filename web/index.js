@@ -47,7 +47,8 @@ async function download(sessionId) {
 }
 
 async function startDemo(patient) {
-  const body = { patient_id: patient.id, scenario: "explore", duration_s: 120, rate_hz: 200, realtime: true };
+  // the thesis's experiment 3 (all angles free), scripted, in real time at the thesis's 200 Hz
+  const body = { patient_id: patient.id, scenario: "exp3", duration_s: 120, rate_hz: 200, realtime: true };
   const created = await api("/api/sessions", { method: "POST", json: body });
   await api(`/api/sessions/${created.id}/start`, { method: "POST" });
   location.href = `/patient/${created.id}`;
