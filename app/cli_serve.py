@@ -1,6 +1,6 @@
 """`cuffguard serve`: the session server (FastAPI + uvicorn) on a data folder.
 
-    cuffguard serve [--host 127.0.0.1] [--port 8000] [--data DIR] [--dev]
+    cuffguard serve [--host 127.0.0.1] [--port 8000] [--data DIR] [--viewer-port 8081|off] [--dev]
 
 Flags override the environment (CUFFGUARD_HOST, CUFFGUARD_PORT, CUFFGUARD_DATA; see app/core/config.py).
 --port 0 binds any free port; the server prints the address it listens on ("cuffguard: serving on ...").
@@ -37,8 +37,26 @@ def add_commands(sub: Any) -> None:
     p.add_argument("--host", default=None, help="bind address (default $CUFFGUARD_HOST or 127.0.0.1)")
     p.add_argument("--port", type=int, default=None, help="TCP port, 0 = any free (default $CUFFGUARD_PORT or 8000)")
     p.add_argument("--data", type=Path, default=None, help="data folder (default $CUFFGUARD_DATA or ./data)")
+    p.add_argument(
+        "--viewer-port",
+        default=None,
+        type=_viewer_port,
+        help="port of the 3D strain-sphere view (viser), 0 = any free, off = none (default 8081)",
+    )
     p.add_argument("--dev", action="store_true", help="development mode (accepts weak given secrets)")
     p.set_defaults(func=cmd_serve)
+
+
+OFF = -1  # --viewer-port off (None means: not given)
+
+
+def _viewer_port(text: str) -> int:
+    if text.lower() == "off":
+        return OFF
+    try:
+        return int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"not a port or 'off': {text!r}") from None
 
 
 def cmd_serve(args: argparse.Namespace) -> int:
@@ -49,8 +67,11 @@ def cmd_serve(args: argparse.Namespace) -> int:
 
     try:
         settings = Settings.from_env(
-            host=args.host, port=args.port, data_dir=args.data, environment="development" if args.dev else None
-        )
+            host=args.host, port=args.port, data_dir=args.data, environment="development" if args.dev else None,
+            viewer_port=None if args.viewer_port == OFF else args.viewer_port,
+        )  # fmt: skip
+        if args.viewer_port == OFF:
+            settings = settings.model_copy(update={"viewer_port": None})
     except ValidationError as exc:
         first = exc.errors()[0]
         raise UsageError(f"{'.'.join(map(str, first['loc'])) or 'settings'}: {first['msg']}") from exc

@@ -22,7 +22,7 @@ from fastapi import FastAPI
 from app.api import errors
 from app.api.context import AppContext
 from app.api.router import api_router
-from app.api.routes import web
+from app.api.routes import viewer, web
 from app.core.config import Settings
 from app.core.security import load_or_create_secret
 from app.jobs.runner import JobRunner
@@ -32,6 +32,7 @@ from app.store.engine import make_engine, make_sessionmaker
 from app.store.jobs import requeue_interrupted
 from app.store.maps import sweep_orphans
 from app.store.migrate import upgrade
+from app.viewer3d import StrainSphereViewer
 
 DESCRIPTION = """cuffguard's session server: patients, thresholds, strain maps, zone previews and sessions.
 
@@ -93,6 +94,23 @@ def start(settings: Settings) -> AppContext:
     )  # fmt: skip
 
 
+def start_viewer(context: AppContext) -> StrainSphereViewer | None:
+    """The 3D strain-sphere view on Settings.viewer_port, or None (off, or its port is taken: said, not fatal)."""
+    s = context.settings
+    if s.viewer_port is None:
+        return None
+    viewer = StrainSphereViewer(s.host, s.viewer_port, context.sessions, context.supervisor)
+    try:
+        viewer.start()
+    except OSError as exc:
+        print(f"cuffguard: no 3D view: port {s.viewer_port} cannot be bound ({exc}); --viewer-port to choose",
+              flush=True)  # fmt: skip
+        viewer.stop()
+        return None
+    print(f"cuffguard: 3D strain-sphere view on http://{s.host}:{viewer.port}", flush=True)
+    return viewer
+
+
 def create_app(settings: Settings | None = None) -> FastAPI:
     """The app. `settings` None: read from the environment when the app starts."""
 
@@ -104,9 +122,12 @@ def create_app(settings: Settings | None = None) -> FastAPI:
         reconciled = context.supervisor.start()
         if reconciled:
             print(f"cuffguard: reconciled session(s) {reconciled} that were running", flush=True)
+        app.state.viewer = start_viewer(context)
         try:
             yield
         finally:
+            if app.state.viewer is not None:
+                app.state.viewer.stop()
             context.supervisor.stop()
             context.jobs.stop()
             context.close()
@@ -118,6 +139,7 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     errors.install(app)
     app.include_router(api_router)
     app.include_router(web.router)
+    app.include_router(viewer.router)
     app.mount(web.DOCS_ASSETS, web.swagger_assets, name="docs-assets")
     app.mount("/web", web.WebFiles(), name="web")
     return app

@@ -29,7 +29,9 @@ class ServerProcess:
 
     def __init__(self, data_dir: Path, env: dict[str, str] | None = None) -> None:
         self.data_dir = data_dir
-        self.env = {**os.environ, "CUFFGUARD_ADMIN_PASSWORD": ADMIN_PASSWORD, **(env or {})}
+        # the 3D view on any free port: tests never collide with a server on the default 8081
+        base = {"CUFFGUARD_ADMIN_PASSWORD": ADMIN_PASSWORD, "CUFFGUARD_VIEWER_PORT": "0"}
+        self.env = {**os.environ, **base, **(env or {})}
         self.env = {k: v for k, v in self.env.items() if v != ""}  # "" in env: unset that variable
         self.lines: list[str] = []
         self.url = ""

@@ -23,7 +23,10 @@ FLAGS = ["--headless", "--no-sandbox", "--disable-gpu", "--disable-background-ne
 @pytest.fixture(scope="session")
 def chromium() -> Iterator[Any]:
     if not CHROMIUM.is_file():
-        pytest.skip(f"no Chromium at {CHROMIUM}: install it (apt-get install chromium) for the browser tests")
+        message = f"no Chromium at {CHROMIUM}: install it (apt-get install chromium) for the browser tests"
+        if os.environ.get("CUFFGUARD_REQUIRE_BROWSER"):
+            pytest.fail(message)  # CI: a browser test that cannot run is a failure, not a skip
+        pytest.skip(message)
     from playwright.sync_api import sync_playwright
 
     with sync_playwright() as p:

@@ -146,3 +146,28 @@ def test_view_api_matches_the_control_process_zones(api: httpx.Client, live_sess
     assert [len(z) for z in view["zones"]] == [len(expected[i]) for i in range(len(maps.ar))]
     assert view["strain_max"][3][4][5] == pytest.approx(maps.combined()[3, 4, 5], abs=0.005)
     assert view["threshold"]["overall_percent"] == 2.4 and view["zone_method"] == "mvee"
+
+
+def test_the_3d_view_shows_the_live_session(
+    page: Page, server: ServerProcess, api: httpx.Client, live_session: int
+) -> None:
+    sid = live_session
+    status = api.get("/api/viewer").json()
+    assert status["available"] and status["port"], status
+    page.page.goto(f"{server.url}/patient/{sid}")
+    page.login("clinician", ADMIN_PASSWORD)
+    wait_view(page, "window.cuffguardView.messages > 5")
+    page.page.get_by_role("button", name="Show the 3D view").click()
+    frame = page.page.frame_locator("#frame3d")
+    frame.locator("canvas").first.wait_for(timeout=30000)  # viser's client, from the viser package
+    deadline = time.monotonic() + 30
+    while time.monotonic() < deadline:
+        status = api.get("/api/viewer").json()
+        if status["clients"] >= 1 and status["session_id"] == sid and status["updates"] > 10:
+            break
+        time.sleep(0.2)
+    assert status["clients"] >= 1 and status["session_id"] == sid and status["error"] == "", status
+    before = status["updates"]
+    time.sleep(1.0)
+    assert api.get("/api/viewer").json()["updates"] > before  # redrawn live (30 Hz at most)
+    assert page.external == [], page.external  # nothing from the internet, viser's client included

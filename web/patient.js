@@ -312,6 +312,24 @@ function connect() {
   };
 }
 
+// ---- the 3D strain-sphere view (viser, on its own port of the same host), shown on request ------------------
+async function offer3d() {
+  const status = await api("/api/viewer");
+  if (!status.available) return;
+  const button = document.getElementById("show3d");
+  const panel = document.getElementById("view3d");
+  const show = (on) => {
+    panel.hidden = !on;
+    button.textContent = on ? "Hide the 3D view" : "Show the 3D view";
+    const frame = document.getElementById("frame3d");
+    if (on && !frame.src) frame.src = `${location.protocol}//${location.hostname}:${status.port}/`;
+    localStorage.setItem("cuffguard.show3d", on ? "1" : "");
+  };
+  button.hidden = false;
+  button.onclick = () => show(panel.hidden);
+  show(localStorage.getItem("cuffguard.show3d") === "1");
+}
+
 async function start() {
   session = await api(`/api/sessions/${sessionId}`);
   setText("title", `Session ${sessionId}, patient ${session.patient_id}`);
@@ -320,6 +338,7 @@ async function start() {
   requestAnimationFrame(loop);
   if (ENDED.has(session.status)) showEnded(session);
   else connect();
+  offer3d().catch((e) => (stats.error = `3D view: ${e.message}`));
 }
 
 withLogin(document.getElementById("login"), start).catch((e) => {

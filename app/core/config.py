@@ -11,6 +11,8 @@
     CUFFGUARD_ADMIN_PASSWORD     its password (>= 8 characters); default: a random one-time password, printed once
     CUFFGUARD_PROFILES           where the shipped profiles are (the demo patient is imported on first start)
     CUFFGUARD_WEB                where the browser pages are (default web/ beside the code)
+    CUFFGUARD_VIEWER_PORT        TCP port of the 3D strain-sphere view (viser; default 8081, 0 = any free,
+                                 off = no 3D view)
 
 There is no default secret and no default password. A given secret or password that is a known placeholder
 ("changethis", ...) or too short is refused outside development.
@@ -47,6 +49,7 @@ class Settings(BaseModel):
     admin_password: SecretStr | None = Field(default=None, description="first clinician's password; None: random")
     profiles_dir: Path = Field(default_factory=profiles_dir, description="shipped profiles (the demo patient)")
     web_dir: Path = Field(default_factory=web_dir, description="the browser pages (dashboard, patient view)")
+    viewer_port: int | None = Field(default=8081, ge=0, le=65535, description="3D view (viser) port; None: off")
     max_upload_bytes: int = Field(default=256 * 1024 * 1024, ge=1, description="largest strain-map upload in bytes")
 
     @model_validator(mode="after")
@@ -96,7 +99,10 @@ class Settings(BaseModel):
             "admin_password": "CUFFGUARD_ADMIN_PASSWORD",
             "profiles_dir": "CUFFGUARD_PROFILES",
             "web_dir": "CUFFGUARD_WEB",
+            "viewer_port": "CUFFGUARD_VIEWER_PORT",
         }
         values: dict[str, object] = {field: env[var] for field, var in keys.items() if env.get(var)}
+        if str(values.get("viewer_port", "")).lower() == "off":
+            values["viewer_port"] = None
         values.update({k: v for k, v in overrides.items() if v is not None})
         return cls.model_validate(values)

@@ -27,6 +27,7 @@ import subprocess
 import sys
 import threading
 import time
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -100,6 +101,7 @@ class SessionSupervisor:
         self._lock = threading.Lock()
         self._watched: dict[int, Watched] = {}
         self._subscribers: dict[int, set[Subscriber]] = {}
+        self._listeners: list[Callable[[int, str], None]] = []
         self._stopping = threading.Event()
         self._thread = threading.Thread(target=self._loop, name="cuffguard-sessions", daemon=True)
 
@@ -206,6 +208,12 @@ class SessionSupervisor:
             self._subscribers.setdefault(session_id, set()).add(sub)
         return sub
 
+    def add_listener(self, listener: Callable[[int, str], None]) -> None:
+        """listener(session_id, message) for every telemetry datagram of every session, on the relay thread
+        (it must be quick: it delays the WebSocket subscribers of that session)."""
+        with self._lock:
+            self._listeners.append(listener)
+
     def unsubscribe(self, session_id: int, sub: Subscriber) -> None:
         with self._lock:
             self._subscribers.get(session_id, set()).discard(sub)
@@ -235,9 +243,15 @@ class SessionSupervisor:
             message = data.decode("utf-8", "replace")
             with self._lock:
                 subscribers = list(self._subscribers.get(w.session_id, ()))
+                listeners = list(self._listeners)
             for sub in subscribers:
                 with contextlib.suppress(RuntimeError):  # its loop closed
                     sub.loop.call_soon_threadsafe(sub.offer, message)
+            for listener in listeners:
+                try:
+                    listener(w.session_id, message)
+                except Exception as exc:  # a listener must never stop the relay
+                    print(f"cuffguard: telemetry listener failed: {exc!r}", file=sys.stderr)
 
     def _loop(self) -> None:
         while not self._stopping.wait(POLL_S):

@@ -102,9 +102,10 @@ class Timing(_Message):
 
 
 class Event(_Message):
-    """Something that happened: a mode change, a command, a zone swap, a safe-state entry (with its reason)."""
+    """Something that happened: the loop's scheduling, a mode change, a command, a zone swap, a safe-state entry
+    (with its reason)."""
 
-    kind: Literal["start", "mode", "command", "zones", "safe_state", "stop", "warning"]
+    kind: Literal["start", "scheduling", "mode", "command", "zones", "safe_state", "stop", "warning"]
     state: str
     reason: str
     detail: str = ""

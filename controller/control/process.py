@@ -312,7 +312,7 @@ def run_loop(
             if result is not None:
                 log.write_tick(t_s, pack_tick(result, q, dq, tau_measured, zones_version))
                 if telemetry.due(t_s):
-                    telemetry.publish(t_s, telemetry_message(controller, t_s, state, result, zones_version))
+                    telemetry.publish(t_s, telemetry_message(controller, t_s, state, result, zones_version, q))
             else:
                 log.write("/joint_state", t_s, {"q": q.tolist(), "dq": dq.tolist(), "tau_cmd": tau.tolist(),
                                                "tau_measured": tau_measured.tolist()})  # fmt: skip
@@ -362,7 +362,8 @@ def _hold_telemetry(
     controller: SafetyController, q: np.ndarray, t_s: float, state: str, zones_version: int
 ) -> dict[str, Any]:
     """The live message while paused or holding: the state and the arm's shoulder angles (no guidance)."""
-    message: dict[str, Any] = {"t": t_s, "wall_ns": time.time_ns(), "state": state, "zones_version": zones_version}
+    message: dict[str, Any] = {"t": t_s, "wall_ns": time.time_ns(), "state": state, "zones_version": zones_version,
+                               "q": [float(v) for v in q]}  # fmt: skip
     try:
         R_act, _ = controller.robot.arm_pose(q)
         message["alpha"] = controller.shoulder.angles(R_act, pe_hint_deg=controller._pe_hint).tolist()

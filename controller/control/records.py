@@ -76,11 +76,12 @@ class TickMessageBuilder:
 
 
 def telemetry_message(
-    controller: SafetyController, t_s: float, state: str, result: TickResult, zones_version: int
+    controller: SafetyController, t_s: float, state: str, result: TickResult, zones_version: int, q: Any = None
 ) -> dict[str, Any]:
-    """The decimated live message (UDP, then the server's WebSocket)."""
+    """The decimated live message (UDP, then the server's WebSocket); q: the joint angles (rad), for 3D views."""
     return {
         "t": t_s,
+        "q": [] if q is None else [float(v) for v in q],
         "wall_ns": time.time_ns(),  # when it left the control process (UTC ns): for latency measurements
         "state": state,
         "alpha": result.alpha.tolist(),

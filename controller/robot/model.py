@@ -72,6 +72,12 @@ class RobotModel:
         oMf = self._data.oMf[self._arm_id]
         return oMf.rotation.copy(), oMf.translation.copy()
 
+    def link_points(self, q: object) -> np.ndarray:
+        """(9, 3) m in the base frame: the base, the 7 joint origins and the flange, for drawing the arm."""
+        self._kinematics(q)
+        joints = [self._data.oMi[i].translation for i in range(1, self._model.njoints)]
+        return np.array([np.zeros(3), *joints, self._data.oMf[self._flange_id].translation])
+
     def flange_pose(self, q: object) -> tuple[np.ndarray, np.ndarray]:
         """(R_base_flange (3, 3), p_base_flange (3,) m) at q (7,) rad."""
         self._kinematics(q)
