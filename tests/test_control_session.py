@@ -240,7 +240,26 @@ def test_deadline_misses_enter_the_safe_state(tmp_path: Path) -> None:
     assert outcome.duration_s < 1.5
 
 
-def test_commands_pause_resume_zones_and_stop_and_telemetry(tmp_path: Path) -> None:
+@pytest.fixture
+def swaps_taken(monkeypatch: pytest.MonkeyPatch) -> list[Any]:
+    """The zone swaps the loop takes (the real ZoneSwapper, recorded), so that a simulated session can slow down
+    until the zone helper process has answered instead of guessing its wall time."""
+    import controller.control.process as process
+
+    taken: list[Any] = []
+
+    class RecordingSwapper(process.ZoneSwapper):
+        def take(self) -> Any:
+            ready = super().take()
+            if ready is not None:
+                taken.append(ready)
+            return ready
+
+    monkeypatch.setattr(process, "ZoneSwapper", RecordingSwapper)
+    return taken
+
+
+def test_commands_pause_resume_zones_and_stop_and_telemetry(tmp_path: Path, swaps_taken: list[Any]) -> None:
     import socket
 
     from controller.strainmap import StrainMapSet
@@ -265,14 +284,18 @@ def test_commands_pause_resume_zones_and_stop_and_telemetry(tmp_path: Path) -> N
     sent: set[float] = set()
     received: list[dict[str, Any]] = []
 
+    swaps_sent = 0
+
     def on_tick(t_s: float, result: Any) -> None:
+        nonlocal swaps_sent
+        if len(swaps_taken) < swaps_sent:  # the simulated session waits for the zone helper (~2 s the first time)
+            time.sleep(0.01)
         for at, command in plan.items():
             if t_s >= at and at not in sent:
                 sent.add(at)
                 send_command(port, command)
-                # let the datagram arrive; for zone swaps, let the helper process start (~2 s, the first
-                # time) and build the field (~0.3 s) while the simulated session waits
-                time.sleep(4.0 if command["command"] in ("threshold", "zones") else 0.01)
+                time.sleep(0.01)  # let the datagram arrive before the next tick
+                swaps_sent += command["command"] in ("threshold", "zones")
         while True:
             try:
                 received.append(json.loads(listener.recv(65536)))
@@ -334,7 +357,9 @@ def test_a_killed_session_leaves_a_readable_log(tmp_path: Path, whole_group: boo
     assert summarize(log)["ticks"] > 500
 
 
-def test_a_threshold_swap_while_guiding_does_not_jump_the_torque(baton_maps: Any, tmp_path: Path) -> None:
+def test_a_threshold_swap_while_guiding_does_not_jump_the_torque(
+    baton_maps: Any, tmp_path: Path, swaps_taken: list[Any]
+) -> None:
     import socket
 
     with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
@@ -346,10 +371,12 @@ def test_a_threshold_swap_while_guiding_does_not_jump_the_torque(baton_maps: Any
     state = {"sent": False}
 
     def on_tick(t_s: float, result: Any) -> None:
+        if state["sent"] and not swaps_taken:
+            time.sleep(0.01)  # the zone helper starts and builds the field; the simulation waits
         if t_s >= 2.2 and not state["sent"]:  # exp3 is guided from about 1.8 s to 7.5 s on these maps
             state["sent"] = True
             send_command(port, {"command": "threshold", "threshold": 2.2})
-            time.sleep(4.0)  # the zone helper process starts and builds the field while the simulation waits
+            time.sleep(0.01)
 
     run_session(cfg, on_tick=on_tick)
     log = read_log(cfg.log_path)

@@ -61,9 +61,7 @@ def test_api_docs_render_with_no_internet(page: Page, server: ServerProcess) -> 
     assert page.external == [] and page.errors == []
 
 
-def test_dashboard_lists_patients_and_sessions_and_starts_a_simulated_session(
-    page: Page, server: ServerProcess, api: httpx.Client
-) -> None:
+def test_dashboard_login_patients_threshold_zone_preview(page: Page, server: ServerProcess, api: httpx.Client) -> None:
     page.page.goto(f"{server.url}/")
     page.login("nobody", "wrong-password")
     page.page.wait_for_selector("#login .error:not(:empty)")
@@ -73,12 +71,78 @@ def test_dashboard_lists_patients_and_sessions_and_starts_a_simulated_session(
     page.login("clinician", ADMIN_PASSWORD)
     page.page.wait_for_selector("#patients tbody tr")
     assert "Demo Patient" in page.page.locator("#patients").inner_text()
-    page.page.get_by_role("button", name="Start a simulated session").first.click()
+
+    # a new patient from the form; its strain maps uploaded (the API), then opened
+    page.page.locator("#new-patient summary").click()
+    form = page.page.locator("#patient-form")
+    form.locator("[name=name]").fill("Browser Patient")
+    form.locator("[name=p_base_shoulder_m]").fill("0, 0.9")  # two numbers: refused in the page, nothing sent
+    form.locator("button[type=submit]").click()
+    page.page.wait_for_selector("#patient-form .error:text('three numbers')")
+    form.locator("[name=p_base_shoulder_m]").fill("0, 0.9, 0.8")
+    form.locator("button[type=submit]").click()
+    page.page.wait_for_selector("#patient-title:text('Browser Patient')")
+    patient = next(p for p in api.get("/api/patients").json() if p["name"] == "Browser Patient")
+    assert patient["p_base_shoulder_m"] == [0.0, 0.9, 0.8] and patient["threshold"]["overall_percent"] == 2.4
+    with open(DEMO_MAPS, "rb") as f:
+        assert api.post(f"/api/patients/{patient['id']}/maps", files={"file": ("demo.npz", f)}).status_code == 201
+    page.errors.clear()  # the zone preview of a patient without maps said so (404): expected until now
+
+    page.page.goto(f"{server.url}/?patient={patient['id']}")
+    page.page.wait_for_selector("#patient-title:text('Browser Patient')")
+    # the zone preview: the map's PNG and the count of zones
+    page.page.wait_for_function("document.getElementById('zones-image').naturalWidth > 100", timeout=20000)
+    assert "zones on the" in page.page.locator("#zones-summary").inner_text()
+    # a threshold with a per-tendon value and a reason: stored, in the history
+    tf = page.page.locator("#threshold-form")
+    tf.locator("[name=overall_percent]").fill("2.2")
+    tf.locator("[name=infraspinatus]").fill("3")
+    tf.locator("[name=reason]").fill("week 6: more range")
+    tf.locator("button[type=submit]").click()
+    page.page.wait_for_selector("#threshold-history li:text('week 6: more range')")
+    now = api.get(f"/api/patients/{patient['id']}/threshold").json()
+    assert now["overall_percent"] == 2.2 and now["per_tendon_percent"] == {"infraspinatus": 3.0}
+    tf.locator("[name=overall_percent]").fill("0")  # out of range: the server's 422, shown in the form
+    page.page.evaluate("document.querySelector('#threshold-form [name=overall_percent]').min = ''")
+    tf.locator("button[type=submit]").click()
+    page.page.wait_for_selector("#threshold-form .error:not(:empty)")
+    assert api.get(f"/api/patients/{patient['id']}/threshold").json()["overall_percent"] == 2.2  # unchanged
+    page.errors.clear()  # the refused request's 422 in the console: expected
+    assert page.external == [] and page.errors == []
+
+
+def test_dashboard_runs_a_session_pause_resume_stop_summary(
+    page: Page, server: ServerProcess, api: httpx.Client
+) -> None:
+    page.page.goto(f"{server.url}/?patient=1")
+    page.login("clinician", ADMIN_PASSWORD)
+    page.page.wait_for_selector("#patient-title:text('Demo Patient')")
+    sf = page.page.locator("#session-form")
+    sf.locator("[name=mode]").select_option("fixed_ar")
+    assert sf.locator("[name=mode_ar_deg]").is_visible() and not sf.locator("[name=mode_pe_deg]").is_visible()
+    sf.locator("[name=mode_ar_deg]").fill("-30")
+    sf.locator("[name=k_high_pos]").fill("700")
+    sf.locator("[name=duration_s]").fill("3600")
+    sf.locator("[name=realtime]").uncheck()  # simulated as fast as it goes: no deadlines on a shared machine
+    sf.locator("button[type=submit]").click()
     page.page.wait_for_url("**/patient/*", timeout=20000)
     sid = int(page.page.url.rstrip("/").split("/")[-1])
     try:
-        assert api.get(f"/api/sessions/{sid}").json()["status"] in ("running", *ENDED)
+        row = api.get(f"/api/sessions/{sid}").json()
+        assert row["mode"] == "fixed_ar" and row["mode_ar_deg"] == -30 and row["realtime"] is False
+        assert row["stiffness"]["k_high_pos"] == 700 and row["stiffness"]["k_low_pos"] is None
         wait_view(page, "window.cuffguardView.messages > 10")  # the token carried over: no second login
+        page.page.click("#back")
+        page.page.wait_for_selector(f"#sessions tbody tr:has-text('{sid}') >> text=Pause")
+        page.page.locator(f"#sessions tbody tr:has-text('{sid}')").get_by_role("button", name="Pause").click()
+        wait_status(api, sid, ("paused",), timeout_s=10)
+        page.page.locator(f"#sessions tbody tr:has-text('{sid}')").get_by_role("button", name="Resume").click()
+        wait_status(api, sid, ("running",), timeout_s=10)
+        page.page.locator(f"#sessions tbody tr:has-text('{sid}')").get_by_role("button", name="Stop").click()
+        done = wait_status(api, sid, ENDED)
+        assert done["status"] == "finished" and done["reason"] == "operator stop", done
+        page.page.locator(f"#sessions tbody tr:has-text('{sid}')").get_by_role("button", name="Summary").click()
+        page.page.wait_for_selector("#summary:has-text('stopped by: operator stop')")
     finally:
         api.post(f"/api/sessions/{sid}/stop")
         wait_status(api, sid, ENDED)

@@ -1,104 +1,267 @@
-// The dashboard's first page: patients and sessions, a demo session started in one click (the MuJoCo
-// stand-in), links to each session's patient view and log. Everything else is in the REST API (/docs).
+// The clinician dashboard: patients (list, new), one patient's threshold (set, history), zone preview, a new
+// session (mode, stiffness, the simulated patient) and its sessions (patient view, pause, resume, stop, log,
+// summary). Every action is a call of the REST API (/docs); errors show the server's message where they happen.
 
 import { api, logout, token, withLogin } from "/web/common.js";
 
-function cell(row, content) {
-  const td = document.createElement("td");
-  if (content instanceof Node) td.append(content);
-  else td.textContent = content;
-  row.append(td);
+const TENDONS = ["supraspinatus", "infraspinatus", "subscapularis", "teres_minor"];
+let patients = [];
+let selected = null; // the open patient's record
+
+const $ = (selector, root = document) => root.querySelector(selector);
+
+function el(tag, text, attrs = {}) {
+  const e = document.createElement(tag);
+  if (text !== undefined && text !== null) e.textContent = text;
+  Object.entries(attrs).forEach(([k, v]) => e.setAttribute(k, v));
+  return e;
 }
 
-function link(href, text) {
-  const a = document.createElement("a");
-  a.href = href;
-  a.textContent = text;
-  return a;
+function row(cells) {
+  const tr = el("tr");
+  cells.forEach((c) => {
+    const td = el("td");
+    if (c instanceof Node) td.append(c);
+    else td.textContent = c;
+    tr.append(td);
+  });
+  return tr;
 }
 
-function button(text, action) {
-  const b = document.createElement("button");
-  b.textContent = text;
-  b.onclick = async () => {
-    b.disabled = true;
-    document.getElementById("error").textContent = "";
-    try {
-      await action();
-    } catch (e) {
-      document.getElementById("error").textContent = e.message;
-    } finally {
-      b.disabled = false;
-      refresh();
-    }
-  };
+/** A button that runs `action`, shows its error in `errorBox` (default: the page's), then refreshes. */
+function button(text, action, errorBox = null) {
+  const b = el("button", text, { type: "button" });
+  b.onclick = () => run(b, action, errorBox);
   return b;
 }
+
+async function run(control, action, errorBox = null) {
+  const box = errorBox || $("#error");
+  control.disabled = true;
+  box.textContent = "";
+  try {
+    await action();
+  } catch (e) {
+    box.textContent = e.message;
+  } finally {
+    control.disabled = false;
+    refresh().catch((e) => ($("#error").textContent = e.message));
+  }
+}
+
+/** Submit handler of a form: `action(FormData)`; errors in the form's own .error. */
+function onSubmit(form, action) {
+  form.onsubmit = (event) => {
+    event.preventDefault();
+    run($("button[type=submit]", form), () => action(new FormData(form)), $(".error", form));
+  };
+}
+
+function numberOrNull(value) {
+  return value === null || value === "" ? null : Number(value);
+}
+
+function thresholdText(t) {
+  if (!t) return "none";
+  const per = Object.entries(t.per_tendon_percent || {}).map(([k, v]) => `${k} ${v}`);
+  return `${t.overall_percent} %${per.length ? ` (${per.join(", ")})` : ""}`;
+}
+
+// ---- patients ------------------------------------------------------------------------------------------
+async function refreshPatients() {
+  patients = await api("/api/patients");
+  $("#patients tbody").replaceChildren(
+    ...patients.map((p) =>
+      row([String(p.id), p.name, p.affected_side, thresholdText(p.threshold), button("Open", () => openPatient(p.id))]),
+    ),
+  );
+}
+
+onSubmit($("#patient-form"), async (data) => {
+  const p = data.get("p_base_shoulder_m").split(/[ ,;]+/).filter(Boolean).map(Number);
+  if (p.length !== 3 || p.some((v) => !Number.isFinite(v))) throw new Error("shoulder position: three numbers x, y, z in m");
+  const body = {
+    name: data.get("name"),
+    upper_arm_length_m: Number(data.get("upper_arm_length_m")),
+    body_mass_kg: Number(data.get("body_mass_kg")),
+    affected_side: data.get("affected_side"),
+    p_base_shoulder_m: p,
+    notes: data.get("notes") || "",
+  };
+  const overall = numberOrNull(data.get("overall_percent"));
+  if (overall !== null) body.threshold = { overall_percent: overall };
+  const created = await api("/api/patients", { method: "POST", json: body });
+  $("#patient-form").reset();
+  $("#new-patient").open = false;
+  await refreshPatients();
+  await openPatient(created.id);
+});
+
+// ---- one patient -----------------------------------------------------------------------------------------
+async function openPatient(id) {
+  selected = await api(`/api/patients/${id}`);
+  const p = selected;
+  $("#patient").hidden = false;
+  $("#patient-title").textContent = `${p.name} (patient ${p.id})`;
+  $("#patient-details").textContent =
+    `${p.affected_side} shoulder; upper arm ${p.upper_arm_length_m} m; ${p.body_mass_kg} kg; shoulder at ` +
+    `[${p.p_base_shoulder_m.join(", ")}] m in the robot frame. ${p.notes || ""}`;
+  const form = $("#threshold-form");
+  form.overall_percent.value = p.threshold ? p.threshold.overall_percent : "";
+  TENDONS.forEach((t) => (form[t].value = (p.threshold && p.threshold.per_tendon_percent[t]) || ""));
+  form.reason.value = "";
+  await Promise.all([refreshHistory(), refreshSessions(), preview().catch((e) => ($(".error", $("#zones-form")).textContent = e.message))]);
+  $("#patient").scrollIntoView({ behavior: "instant", block: "start" });
+}
+
+async function refreshHistory() {
+  if (!selected) return;
+  const history = await api(`/api/patients/${selected.id}/threshold/history`);
+  $("#threshold-history").replaceChildren(
+    ...history.reverse().map((h) =>
+      el("li", `${h.changed_at.replace("T", " ").slice(0, 16)} ${h.changed_by}: ${thresholdText(h.old)} → ` +
+        `${thresholdText(h.new)}${h.reason ? ` (${h.reason})` : ""}`),
+    ),
+  );
+}
+
+onSubmit($("#threshold-form"), async (data) => {
+  const per = {};
+  TENDONS.forEach((t) => {
+    const v = numberOrNull(data.get(t));
+    if (v !== null) per[t] = v;
+  });
+  const body = { overall_percent: Number(data.get("overall_percent")), per_tendon_percent: per, reason: data.get("reason") };
+  await api(`/api/patients/${selected.id}/threshold`, { method: "PUT", json: body });
+  await openPatient(selected.id);
+});
+
+// ---- zone preview ----------------------------------------------------------------------------------------
+async function preview() {
+  if (!selected) return;
+  const form = $("#zones-form");
+  const ar = Number(form.ar.value);
+  $("#zones-ar-value").textContent = `${ar}°`;
+  const query = new URLSearchParams({ ar: String(ar) });
+  if (form.threshold.value) query.set("threshold", form.threshold.value);
+  const summaryQuery = new URLSearchParams(form.threshold.value ? { threshold: form.threshold.value } : {});
+  const [zones, png] = await Promise.all([
+    api(`/api/patients/${selected.id}/zones?${summaryQuery}`),
+    fetch(`/api/patients/${selected.id}/zones.png?${query}`, { headers: { Authorization: `Bearer ${token()}` } }),
+  ]);
+  if (!png.ok) throw new Error(`zone preview: ${png.status} ${png.statusText}`);
+  const image = $("#zones-image");
+  if (image.src) URL.revokeObjectURL(image.src);
+  image.src = URL.createObjectURL(await png.blob());
+  const map = zones.maps.reduce((best, m) => (Math.abs(m.ar_deg - ar) < Math.abs(best.ar_deg - ar) ? m : best), zones.maps[0]);
+  $("#zones-summary").textContent =
+    `${zones.zone_count} zones on the ${zones.maps.length} maps the range of motion reaches at ` +
+    `${thresholdText(zones.threshold)}; ${map ? map.zones.length : 0} on the map at AR ${map ? map.ar_deg : ar}°.` +
+    (zones.warning ? ` Warning: ${zones.warning}` : "");
+}
+
+onSubmit($("#zones-form"), () => preview());
+$("#zones-form").ar.oninput = () => ($("#zones-ar-value").textContent = `${$("#zones-form").ar.value}°`);
+$("#zones-form").ar.onchange = () => preview().catch((e) => ($(".error", $("#zones-form")).textContent = e.message));
+
+// ---- sessions --------------------------------------------------------------------------------------------
+function showModeFields() {
+  const mode = $("#session-form").mode.value;
+  document.querySelectorAll("#session-form [data-mode]").forEach((label) => (label.hidden = label.dataset.mode !== mode));
+}
+$("#session-form").mode.onchange = showModeFields;
+showModeFields();
+
+onSubmit($("#session-form"), async (data) => {
+  const body = {
+    patient_id: selected.id,
+    mode: data.get("mode"),
+    scenario: data.get("scenario"),
+    duration_s: Number(data.get("duration_s")),
+    rate_hz: Number(data.get("rate_hz")),
+    realtime: data.get("realtime") === "on",
+    stiffness: {},
+  };
+  if (body.mode === "fixed_ar") body.mode_ar_deg = Number(data.get("mode_ar_deg"));
+  if (body.mode === "fixed_position") {
+    body.mode_pe_deg = Number(data.get("mode_pe_deg"));
+    body.mode_se_deg = Number(data.get("mode_se_deg"));
+  }
+  ["k_high_pos", "k_high_rot", "k_low_pos", "k_low_rot"].forEach((k) => {
+    const v = numberOrNull(data.get(k));
+    if (v !== null) body.stiffness[k] = v;
+  });
+  const created = await api("/api/sessions", { method: "POST", json: body });
+  await api(`/api/sessions/${created.id}/start`, { method: "POST" });
+  location.href = `/patient/${created.id}`;
+});
 
 async function download(sessionId) {
   // the log needs the bearer token, which a plain link cannot send: fetch it, then save the blob
   const response = await fetch(`/api/sessions/${sessionId}/log`, { headers: { Authorization: `Bearer ${token()}` } });
   if (!response.ok) throw new Error(`log of session ${sessionId}: ${response.status} ${response.statusText}`);
   const url = URL.createObjectURL(await response.blob());
-  const a = link(url, "");
-  a.download = `cuffguard-session-${sessionId}.mcap`;
+  const a = el("a", "", { href: url, download: `cuffguard-session-${sessionId}.mcap` });
   a.click();
   setTimeout(() => URL.revokeObjectURL(url), 10000);
 }
 
-async function startDemo(patient) {
-  // the thesis's experiment 3 (all angles free), scripted, in real time at the thesis's 200 Hz
-  const body = { patient_id: patient.id, scenario: "exp3", duration_s: 120, rate_hz: 200, realtime: true };
-  const created = await api("/api/sessions", { method: "POST", json: body });
-  await api(`/api/sessions/${created.id}/start`, { method: "POST" });
-  location.href = `/patient/${created.id}`;
+async function showSummary(sessionId) {
+  const s = await api(`/api/sessions/${sessionId}/summary`);
+  const torque = Object.entries(s.max_shoulder_torque_nm).map(([k, v]) => `${k} ${v.toFixed(2)}`).join(", ");
+  const rom = Object.entries(s.range_of_motion_deg).map(([k, v]) => `${k} ${v.map((x) => x.toFixed(0)).join("..")}`).join(", ");
+  const box = $("#summary");
+  box.hidden = false;
+  box.textContent = [
+    `Session ${sessionId}${s.complete ? "" : " (so far)"}: ${s.duration_s.toFixed(1)} s, ${s.ticks} ticks, ` +
+      `${s.deadline_misses} deadline misses, scheduling ${s.scheduling || "?"}`,
+    `unsafe ${(100 * s.fraction_unsafe).toFixed(1)} % of the time (${s.time_unsafe_s.toFixed(1)} s); ` +
+      `highest strain ${s.max_strain_percent.toFixed(2)} %`,
+    `largest shoulder torques (Nm): ${torque}`,
+    `range of motion covered (deg): ${rom}`,
+    `safe-state entries: ${s.safe_state_entries.length ? s.safe_state_entries.join("; ") : "none"}; ` +
+      `stopped by: ${s.stop_reason || "(running)"}`,
+  ].join("\n");
+}
+
+async function refreshSessions() {
+  if (!selected) return;
+  const sessions = await api(`/api/sessions?patient_id=${selected.id}`);
+  $("#sessions tbody").replaceChildren(
+    ...sessions.reverse().map((s) => {
+      const actions = el("span");
+      actions.append(el("a", "patient view", { href: `/patient/${s.id}` }), " ");
+      const post = (what) => () => api(`/api/sessions/${s.id}/${what}`, { method: "POST" });
+      if (s.status === "running") actions.append(button("Pause", post("pause")));
+      if (s.status === "paused") actions.append(button("Resume", post("resume")));
+      if (["running", "paused"].includes(s.status)) actions.append(button("Stop", post("stop")));
+      if (s.status !== "created") {
+        actions.append(button("Download log", () => download(s.id)), button("Summary", () => showSummary(s.id)));
+      }
+      return row([String(s.id), s.status + (s.reason ? `: ${s.reason}` : ""), s.mode, thresholdText(s.threshold),
+        s.created_at.replace("T", " ").slice(0, 19), actions]);
+    }),
+  );
 }
 
 async function refresh() {
-  const [patients, sessions] = await Promise.all([api("/api/patients"), api("/api/sessions")]);
-  const pBody = document.querySelector("#patients tbody");
-  pBody.replaceChildren(
-    ...patients.map((p) => {
-      const tr = document.createElement("tr");
-      cell(tr, String(p.id));
-      cell(tr, p.name);
-      cell(tr, p.threshold ? `${p.threshold.overall_percent} %` : "none");
-      cell(tr, p.threshold ? button("Start a simulated session", () => startDemo(p)) : "");
-      return tr;
-    }),
-  );
-  const sBody = document.querySelector("#sessions tbody");
-  sBody.replaceChildren(
-    ...sessions.reverse().map((s) => {
-      const tr = document.createElement("tr");
-      cell(tr, String(s.id));
-      cell(tr, String(s.patient_id));
-      cell(tr, s.status + (s.reason ? `: ${s.reason}` : ""));
-      cell(tr, s.mode);
-      cell(tr, s.created_at.replace("T", " ").slice(0, 19));
-      const actions = document.createElement("span");
-      actions.append(link(`/patient/${s.id}`, "patient view"), " ");
-      if (s.status !== "created") actions.append(button("Download log", () => download(s.id)), " ");
-      if (s.status === "running" || s.status === "paused") {
-        actions.append(button("Stop", () => api(`/api/sessions/${s.id}/stop`, { method: "POST" })));
-      }
-      cell(tr, actions);
-      return tr;
-    }),
-  );
+  await refreshPatients();
+  await refreshSessions();
 }
 
 async function start() {
   const me = await api("/api/users/me");
-  document.getElementById("user").textContent = `${me.username} (${me.role})`;
-  const out = document.getElementById("logout");
+  $("#user").textContent = `${me.username} (${me.role})`;
+  const out = $("#logout");
   out.hidden = false;
   out.onclick = logout;
-  document.getElementById("main").hidden = false;
-  await refresh();
-  setInterval(() => refresh().catch((e) => (document.getElementById("error").textContent = e.message)), 3000);
+  $("#main").hidden = false;
+  await refreshPatients();
+  const wanted = Number(new URLSearchParams(location.search).get("patient")) || (patients[0] && patients[0].id);
+  if (wanted) await openPatient(wanted);
+  setInterval(() => refreshSessions().catch((e) => ($("#error").textContent = e.message)), 3000);
 }
 
-withLogin(document.getElementById("login"), start).catch((e) => {
-  document.getElementById("error").textContent = e.message;
+withLogin($("#login"), start).catch((e) => {
+  $("#error").textContent = e.message;
 });

@@ -333,6 +333,7 @@ async function offer3d() {
 async function start() {
   session = await api(`/api/sessions/${sessionId}`);
   setText("title", `Session ${sessionId}, patient ${session.patient_id}`);
+  document.getElementById("back").href = `/?patient=${session.patient_id}`;
   await loadView();
   document.getElementById("main").hidden = false;
   requestAnimationFrame(loop);
