@@ -20,5 +20,5 @@ ENV CUFFGUARD_PROFILES=/opt/cuffguard/profiles \
     CUFFGUARD_DATA=/data
 USER cuffguard
 VOLUME ["/data"]
-EXPOSE 8000
+EXPOSE 8000 8081
 CMD ["cuffguard", "serve"]

@@ -9,6 +9,7 @@ services:
       dockerfile: docker/Dockerfile
     ports:
       - "127.0.0.1:8000:8000"
+      - "127.0.0.1:8081:8081"   # the 3D strain-sphere view (viser; it has no login of its own)
     environment:
       CUFFGUARD_ADMIN_PASSWORD: ${CUFFGUARD_ADMIN_PASSWORD:-}
     volumes:

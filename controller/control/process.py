@@ -113,6 +113,8 @@ class ZoneSwapper:
     state, 11 of 200 ticks late). So it runs in one spawned process (started on the first request, at nice +10,
     given the maps once), which shares only the CPU; the finished field comes back pickled (~1.3 MB, ~1.4 ms
     to load, in a thread here). The first swap of a session takes ~2 s (the helper starts), later ones ~0.3 s.
+    The threads here (submit, result) run at normal priority, not the loop's SCHED_FIFO (SCHED_RESET_ON_FORK
+    applies to threads too, measured): they hold the GIL only for the pickling, a few ms per swap.
     """
 
     def __init__(self, maps: Any, method: str, rom: RangeOfMotion | None = None) -> None:
@@ -120,6 +122,7 @@ class ZoneSwapper:
         self._pool: ProcessPoolExecutor | None = None
         self._ready: tuple[str, SafetyField | None, str, bytes] | None = None
         self._lock = threading.Lock()
+        self._closed = False
 
     def request(self, command: dict[str, Any]) -> None:
         """Start building the field of `command`; returns at once. The submit runs in a thread of its own:
@@ -130,6 +133,8 @@ class ZoneSwapper:
     def _submit(self, command: dict[str, Any]) -> None:
         label = f"{command.get('command')} {command.get('threshold', '')}".strip()
         with self._lock:
+            if self._closed:
+                return  # the session has ended: no helper is started any more
             if self._pool is None:
                 ctx = mp.get_context("spawn")
                 self._pool = ProcessPoolExecutor(1, mp_context=ctx, initializer=_zone_worker_init, initargs=self._args)
@@ -160,6 +165,7 @@ class ZoneSwapper:
 
     def close(self) -> None:
         with self._lock:
+            self._closed = True
             pool, self._pool = self._pool, None
         if pool is not None:
             pool.shutdown(wait=False, cancel_futures=True)
