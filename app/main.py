@@ -95,20 +95,21 @@ def start(settings: Settings) -> AppContext:
 
 
 def start_viewer(context: AppContext) -> StrainSphereViewer | None:
-    """The 3D strain-sphere view on Settings.viewer_port, or None (off, or its port is taken: said, not fatal)."""
+    """The 3D strain-sphere view on Settings.viewer_port (viser takes the next free port if that one is taken; the
+    real one is printed and in GET /api/viewer), or None (off, or it cannot start: said, not fatal)."""
     s = context.settings
     if s.viewer_port is None:
         return None
-    viewer = StrainSphereViewer(s.host, s.viewer_port, context.sessions, context.supervisor)
+    view3d = StrainSphereViewer(s.host, s.viewer_port, context.sessions, context.supervisor)
     try:
-        viewer.start()
+        view3d.start()
     except OSError as exc:
         print(f"cuffguard: no 3D view: port {s.viewer_port} cannot be bound ({exc}); --viewer-port to choose",
               flush=True)  # fmt: skip
-        viewer.stop()
+        view3d.stop()
         return None
-    print(f"cuffguard: 3D strain-sphere view on http://{s.host}:{viewer.port}", flush=True)
-    return viewer
+    print(f"cuffguard: 3D strain-sphere view on http://{s.host}:{view3d.port}", flush=True)
+    return view3d
 
 
 def create_app(settings: Settings | None = None) -> FastAPI:

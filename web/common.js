@@ -38,8 +38,20 @@ export async function api(path, options = {}) {
   return response.status === 204 ? null : response.json();
 }
 
+const LOGIN_FORM = `
+  <form>
+    <h2>Log in</h2>
+    <label for="username">User name</label>
+    <input id="username" name="username" autocomplete="username" required>
+    <label for="password">Password</label>
+    <input id="password" name="password" type="password" autocomplete="current-password" required>
+    <button type="submit">Log in</button>
+    <p class="error" role="alert"></p>
+  </form>`;
+
 /** Show the login form in `box` until a login succeeds; resolves then. */
 export function login(box) {
+  if (!box.querySelector("form")) box.innerHTML = LOGIN_FORM;
   box.hidden = false;
   const form = box.querySelector("form");
   const error = box.querySelector(".error");

@@ -12,7 +12,7 @@
     CUFFGUARD_PROFILES           where the shipped profiles are (the demo patient is imported on first start)
     CUFFGUARD_WEB                where the browser pages are (default web/ beside the code)
     CUFFGUARD_VIEWER_PORT        TCP port of the 3D strain-sphere view (viser; default 8081, 0 = any free,
-                                 off = no 3D view)
+                                 off = no 3D view; a taken port: viser takes the next free one)
 
 There is no default secret and no default password. A given secret or password that is a known placeholder
 ("changethis", ...) or too short is refused outside development.
