@@ -84,14 +84,33 @@ def test_dashboard_login_patients_threshold_zone_preview(page: Page, server: Ser
     page.page.wait_for_selector("#patient-title:text('Browser Patient')")
     patient = next(p for p in api.get("/api/patients").json() if p["name"] == "Browser Patient")
     assert patient["p_base_shoulder_m"] == [0.0, 0.9, 0.8] and patient["threshold"]["overall_percent"] == 2.4
-    with open(DEMO_MAPS, "rb") as f:
-        assert api.post(f"/api/patients/{patient['id']}/maps", files={"file": ("demo.npz", f)}).status_code == 201
-    page.errors.clear()  # the zone preview of a patient without maps said so (404): expected until now
+    page.page.wait_for_selector("#zones-form .error:not(:empty)")  # no maps yet: the preview says so
+    page.errors.clear()  # (its 404s in the console: expected)
+
+    # strain maps imported from a file through the form
+    page.page.locator("#upload-form [name=file]").set_input_files(str(DEMO_MAPS))
+    page.page.locator("#upload-form button[type=submit]").click()
+    page.page.wait_for_selector("#maps tbody tr")
+    assert len(api.get(f"/api/patients/{patient['id']}/maps").json()) == 1
+
+    # the profile's range of motion edited: stored, and the zone preview then covers fewer maps
+    page.page.locator("#edit-patient summary").click()
+    page.page.locator("#edit-form [name=ar_deg]").fill("-60, 60")
+    page.page.locator("#edit-form button[type=submit]").click()
+    deadline = time.monotonic() + 10
+    while time.monotonic() < deadline:
+        rom = api.get(f"/api/patients/{patient['id']}").json()["range_of_motion"]
+        if rom["ar_deg"]["low"] != -90.0:
+            break
+        time.sleep(0.1)
+    assert rom["ar_deg"] == {"low": -60.0, "high": 60.0} and rom["pe_deg"] == {"low": -20.0, "high": 160.0}
 
     page.page.goto(f"{server.url}/?patient={patient['id']}")
     page.page.wait_for_selector("#patient-title:text('Browser Patient')")
     # the zone preview: the map's PNG and the count of zones
     page.page.wait_for_function("document.getElementById('zones-image').naturalWidth > 100", timeout=20000)
+    # the demo grid has AR -90, -86, ..., -2, 2, ..., 90: -58..58 (30 maps) and the neighbours -62 and 62
+    assert "on the 32 maps" in page.page.locator("#zones-summary").inner_text()
     assert "zones on the" in page.page.locator("#zones-summary").inner_text()
     # a threshold with a per-tendon value and a reason: stored, in the history
     tf = page.page.locator("#threshold-form")
@@ -108,6 +127,19 @@ def test_dashboard_login_patients_threshold_zone_preview(page: Page, server: Ser
     page.page.wait_for_selector("#threshold-form .error:not(:empty)")
     assert api.get(f"/api/patients/{patient['id']}/threshold").json()["overall_percent"] == 2.2  # unchanged
     page.errors.clear()  # the refused request's 422 in the console: expected
+
+    # maps generated with OpenSim from the built-in model, with a progress bar fed by the job's WebSocket
+    gf = page.page.locator("#generate-form")
+    gf.locator("[name=step]").select_option("6")
+    gf.locator("button[type=submit]").click()
+    page.page.wait_for_selector("#job:not([hidden])")
+    page.page.wait_for_function("document.getElementById('job-progress').value > 0", timeout=120000)
+    page.page.wait_for_selector("#maps tbody tr:nth-child(2)", timeout=180000)
+    maps = api.get(f"/api/patients/{patient['id']}/maps").json()
+    assert len(maps) == 2 and maps[-1]["grid"]["ar"]["step_deg"] == 6 and maps[-1]["levels"][0]["source"] == "opensim"
+    assert "succeeded" in page.page.locator("#job-text").inner_text()
+    options = page.page.locator("#session-form [name=map_id] option").all_inner_texts()
+    assert len(options) == 2 and options[0].startswith(f"{maps[-1]['id']}:")  # the newest first
     assert page.external == [] and page.errors == []
 
 

@@ -110,7 +110,9 @@ async function openPatient(id) {
   form.overall_percent.value = p.threshold ? p.threshold.overall_percent : "";
   TENDONS.forEach((t) => (form[t].value = (p.threshold && p.threshold.per_tendon_percent[t]) || ""));
   form.reason.value = "";
-  await Promise.all([refreshHistory(), refreshSessions(), preview().catch((e) => ($(".error", $("#zones-form")).textContent = e.message))]);
+  fillEditForm(p);
+  await Promise.all([refreshHistory(), refreshSessions(), refreshMaps()]);
+  await preview().catch((e) => ($(".error", $("#zones-form")).textContent = e.message));
   $("#patient").scrollIntoView({ behavior: "instant", block: "start" });
 }
 
@@ -134,6 +136,122 @@ onSubmit($("#threshold-form"), async (data) => {
   const body = { overall_percent: Number(data.get("overall_percent")), per_tendon_percent: per, reason: data.get("reason") };
   await api(`/api/patients/${selected.id}/threshold`, { method: "PUT", json: body });
   await openPatient(selected.id);
+});
+
+// ---- profile and range of motion ------------------------------------------------------------------------
+function parseNumbers(text, count, what) {
+  const values = String(text).split(/[ ,;]+/).filter(Boolean).map(Number);
+  if (values.length !== count || values.some((v) => !Number.isFinite(v))) {
+    throw new Error(`${what}: ${count} numbers, separated by commas`);
+  }
+  return values;
+}
+
+function fillEditForm(p) {
+  const f = $("#edit-form");
+  ["name", "upper_arm_length_m", "body_mass_kg", "affected_side", "notes"].forEach((k) => (f[k].value = p[k]));
+  f.p_base_shoulder_m.value = p.p_base_shoulder_m.join(", ");
+  ["ar_deg", "pe_deg", "se_deg"].forEach((k) => {
+    const r = p.range_of_motion[k];
+    f[k].value = `${r.low}, ${r.high}`;
+  });
+}
+
+onSubmit($("#edit-form"), async (data) => {
+  const range = (k, what) => {
+    const [low, high] = parseNumbers(data.get(k), 2, what);
+    return { low, high };
+  };
+  const body = {
+    name: data.get("name"),
+    upper_arm_length_m: Number(data.get("upper_arm_length_m")),
+    body_mass_kg: Number(data.get("body_mass_kg")),
+    affected_side: data.get("affected_side"),
+    p_base_shoulder_m: parseNumbers(data.get("p_base_shoulder_m"), 3, "shoulder position"),
+    range_of_motion: { ar_deg: range("ar_deg", "AR range"), pe_deg: range("pe_deg", "PE range"), se_deg: range("se_deg", "SE range") },
+    notes: data.get("notes") || "",
+  };
+  await api(`/api/patients/${selected.id}`, { method: "PATCH", json: body });
+  await openPatient(selected.id);
+});
+
+// ---- strain maps: the list, generation jobs (progress over the job's WebSocket), import ------------------
+function axisText(a) {
+  return `${a.first_deg}..${a.last_deg} step ${a.step_deg}`;
+}
+
+async function refreshMaps() {
+  if (!selected) return;
+  const maps = await api(`/api/patients/${selected.id}/maps`);
+  $("#maps tbody").replaceChildren(
+    ...maps.reverse().map((m) => {
+      const actions = el("span");
+      actions.append(
+        button("Download", () => downloadFile(`/api/patients/${selected.id}/maps/${m.id}/file`, m.label || `maps-${m.id}.npz`)),
+        button("Delete", () => api(`/api/patients/${selected.id}/maps/${m.id}`, { method: "DELETE" }).then(refreshMaps)),
+      );
+      return row([String(m.id), m.label, m.levels.map((l) => l.activation).join(", "),
+        `AR ${axisText(m.grid.ar)}, PE ${axisText(m.grid.pe)}, SE ${axisText(m.grid.se)}`,
+        String(m.levels.map((l) => l.invalid_poses).reduce((a, b) => Math.max(a, b), 0)),
+        m.created_at.replace("T", " ").slice(0, 16), actions]);
+    }),
+  );
+  const select = $("#session-form").map_id;
+  select.replaceChildren(...maps.map((m) => el("option", `${m.id}: ${m.label}`, { value: String(m.id) })));
+}
+
+function followJob(job) {
+  const box = $("#job");
+  box.hidden = false;
+  const show = (j) => {
+    $("#job-progress").value = j.progress;
+    $("#job-text").textContent = `job ${j.id}: ${j.status}, ${j.progress_done} of ${j.progress_total || "?"} poses` +
+      (j.error ? ` (${j.error})` : "");
+  };
+  show(job);
+  return new Promise((resolve) => {
+    const scheme = location.protocol === "https:" ? "wss" : "ws";
+    const ws = new WebSocket(`${scheme}://${location.host}/api/jobs/${job.id}/live?token=${encodeURIComponent(token())}`);
+    let last = job;
+    ws.onmessage = (event) => {
+      last = JSON.parse(event.data);
+      show(last);
+    };
+    ws.onclose = () => resolve(last);
+  });
+}
+
+onSubmit($("#generate-form"), async (data) => {
+  const step = Number(data.get("step"));
+  const activations = String(data.get("activations")).split(/[ ,;]+/).filter(Boolean).map(Number);
+  if (!activations.length || activations.some((a) => !(a >= 0 && a <= 1))) throw new Error("activation levels: numbers in 0..1");
+  // the thesis's ranges in whole steps: 4 deg gives the reference grid (PE to 156, SE to 140), 6 deg the full ranges
+  const stop = { 4: { pe: 156, se: 140 }, 6: { pe: 160, se: 144 } }[step];
+  const body = {
+    ar: { start_deg: -90, stop_deg: 90, step_deg: step },
+    pe: { start_deg: -20, stop_deg: stop.pe, step_deg: step },
+    se: { start_deg: 0, stop_deg: stop.se, step_deg: step },
+    activations,
+    scale_to_patient: data.get("scale") === "on",
+    workers: Number(data.get("workers")),
+  };
+  const job = await api(`/api/patients/${selected.id}/maps/generate`, { method: "POST", json: body });
+  const done = await followJob(job);
+  if (done.status !== "succeeded") throw new Error(`job ${done.id} ${done.status}${done.error ? `: ${done.error}` : ""}`);
+  await refreshMaps();
+});
+
+onSubmit($("#upload-form"), async (data) => {
+  const response = await fetch(`/api/patients/${selected.id}/maps`, {
+    method: "POST", headers: { Authorization: `Bearer ${token()}` }, body: data,
+  });
+  if (!response.ok) {
+    const body = await response.json().catch(() => ({}));
+    const detail = Array.isArray(body.detail) ? body.detail.map((d) => d.msg).join("; ") : body.detail;
+    throw new Error(detail || `${response.status} ${response.statusText}`);
+  }
+  $("#upload-form").reset();
+  await refreshMaps();
 });
 
 // ---- zone preview ----------------------------------------------------------------------------------------
@@ -175,6 +293,7 @@ showModeFields();
 onSubmit($("#session-form"), async (data) => {
   const body = {
     patient_id: selected.id,
+    map_id: numberOrNull(data.get("map_id")),
     mode: data.get("mode"),
     scenario: data.get("scenario"),
     duration_s: Number(data.get("duration_s")),
@@ -196,15 +315,16 @@ onSubmit($("#session-form"), async (data) => {
   location.href = `/patient/${created.id}`;
 });
 
-async function download(sessionId) {
-  // the log needs the bearer token, which a plain link cannot send: fetch it, then save the blob
-  const response = await fetch(`/api/sessions/${sessionId}/log`, { headers: { Authorization: `Bearer ${token()}` } });
-  if (!response.ok) throw new Error(`log of session ${sessionId}: ${response.status} ${response.statusText}`);
+async function downloadFile(path, name) {
+  // the API needs the bearer token, which a plain link cannot send: fetch the file, then save the blob
+  const response = await fetch(path, { headers: { Authorization: `Bearer ${token()}` } });
+  if (!response.ok) throw new Error(`${name}: ${response.status} ${response.statusText}`);
   const url = URL.createObjectURL(await response.blob());
-  const a = el("a", "", { href: url, download: `cuffguard-session-${sessionId}.mcap` });
-  a.click();
+  el("a", "", { href: url, download: name }).click();
   setTimeout(() => URL.revokeObjectURL(url), 10000);
 }
+
+const download = (sessionId) => downloadFile(`/api/sessions/${sessionId}/log`, `cuffguard-session-${sessionId}.mcap`);
 
 async function showSummary(sessionId) {
   const s = await api(`/api/sessions/${sessionId}/summary`);
