@@ -376,6 +376,14 @@ async function start() {
   out.hidden = false;
   out.onclick = logout;
   $("#main").hidden = false;
+  if (me.role === "patient") {
+    // a patient account reads only its own record and sessions: no dashboard, a pointer to its screen
+    $("#clinician").hidden = true;
+    $("#for-patients").hidden = false;
+    const own = await api("/api/patients");
+    $("#patient-greeting").textContent = own.length ? `Hello, ${own[0].name}` : "Hello";
+    return;
+  }
   await refreshPatients();
   const wanted = Number(new URLSearchParams(location.search).get("patient")) || (patients[0] && patients[0].id);
   if (wanted) await openPatient(wanted);
