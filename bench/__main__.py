@@ -148,6 +148,9 @@ def main() -> None:
     from bench.server import bench_server
 
     bench_server(5.0 if args.quick else 15.0)
+    from bench.web import bench_web
+
+    bench_web(3.0 if args.quick else 10.0, 1 if args.quick else 3)
 
 
 if __name__ == "__main__":

@@ -14,7 +14,14 @@ const MARGIN = { left: 56, right: 16, top: 16, bottom: 44 };
 const TRAIL_S = 2.0;
 const ENDED = new Set(["finished", "stopped", "safe_state", "failed"]);
 
-const stats = { frames: 0, messages: 0, mapIndex: null, lastMap: null, zonesDrawn: 0, alpha: null, state: null, ended: false, error: null };
+const stats = {
+  frames: 0, messages: 0, mapIndex: null, lastMap: null, zonesDrawn: 0, alpha: null, state: null, ended: false,
+  error: null,
+  drawMs: [], // the last frames' drawing times (performance.now), for bench/web.py
+  latencyMs: [], // control process -> first frame that shows a message (its wall_ns against Date.now())
+};
+const KEEP = 600;
+let lastDrawn = null;
 window.cuffguardView = stats;
 
 let view = null; // the SessionView
@@ -141,7 +148,20 @@ function drawRangeOfMotion(f) {
   ctx.fill("evenodd"); // dims what the range of motion excludes
 }
 
+function keep(list, value) {
+  list.push(value);
+  if (list.length > KEEP) list.shift();
+}
+
 function draw() {
+  const t0 = performance.now();
+  drawFrame();
+  keep(stats.drawMs, performance.now() - t0);
+  if (latest && latest !== lastDrawn && latest.wall_ns) keep(stats.latencyMs, Date.now() - latest.wall_ns / 1e6);
+  lastDrawn = latest;
+}
+
+function drawFrame() {
   stats.frames += 1;
   ctx.clearRect(0, 0, canvas.width, canvas.height);
   if (!view) return;

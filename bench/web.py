@@ -1,0 +1,143 @@
+"""The patient view in a real headless Chromium, on a real-time session of the demo patient (exp3, 200 Hz):
+frames drawn per second, the time to draw a frame, and the latency from the control process to the screen (a
+message's wall_ns, stamped when it leaves the control process, to the first frame that shows it; one clock, one
+machine). Then the same with the 3D view (viser, software WebGL here) open beside it. Starts its own server.
+
+    .venv/bin/python -m bench.web [--seconds 10]
+
+Needs /usr/bin/chromium (or $CUFFGUARD_CHROMIUM). Target (MISSION): 30 frames per second or more.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import tempfile
+import time
+from pathlib import Path
+from typing import Any
+
+import httpx
+import numpy as np
+
+from bench.server import PASSWORD, start_server
+
+CHROMIUM = Path(os.environ.get("CUFFGUARD_CHROMIUM", "/usr/bin/chromium"))
+FLAGS = ["--headless", "--no-sandbox", "--disable-gpu", "--disable-background-networking", "--disable-quic",
+         "--no-first-run", "--disable-component-update", "--disable-sync"]  # fmt: skip
+
+
+class SessionEnded(RuntimeError):
+    """The real-time session ended during a measurement (on a shared machine: deadline misses, the safe state)."""
+
+
+def _measure(page: Any, seconds: float) -> dict[str, float]:
+    page.evaluate("window.cuffguardView.drawMs.length = 0; window.cuffguardView.latencyMs.length = 0")
+    before = page.evaluate("({f: window.cuffguardView.frames, m: window.cuffguardView.messages})")
+    t0 = time.monotonic()
+    time.sleep(seconds)
+    after = page.evaluate(
+        "({f: window.cuffguardView.frames, m: window.cuffguardView.messages,"
+        " d: window.cuffguardView.drawMs.slice(), l: window.cuffguardView.latencyMs.slice()})"
+    )
+    wall = time.monotonic() - t0
+    draw, latency = np.array(after["d"]), np.array(after["l"])
+    if page.evaluate("window.cuffguardView.ended"):
+        raise SessionEnded(page.locator("#banner").inner_text())
+    if not len(draw) or not len(latency):
+        state = page.evaluate("({...window.cuffguardView, drawMs: null, latencyMs: null})")
+        raise RuntimeError(f"nothing drawn or no new message in {seconds:g} s: {state}")
+    return {
+        "fps": (after["f"] - before["f"]) / wall,
+        "messages_s": (after["m"] - before["m"]) / wall,
+        "draw_median_ms": float(np.median(draw)),
+        "draw_p95_ms": float(np.percentile(draw, 95)),
+        "latency_median_ms": float(np.median(latency)),
+        "latency_p95_ms": float(np.percentile(latency, 95)),
+    }
+
+
+def _line(label: str, r: dict[str, float]) -> str:
+    return (
+        f"  {label:28s} {r['fps']:5.1f} frames/s ({r['messages_s']:.0f} messages/s); draw median "
+        f"{r['draw_median_ms']:.2f} ms, p95 {r['draw_p95_ms']:.2f} ms; control process -> screen median "
+        f"{r['latency_median_ms']:.1f} ms, p95 {r['latency_p95_ms']:.1f} ms"
+    )
+
+
+def bench_web(seconds: float = 10.0, runs: int = 3) -> None:
+    if not CHROMIUM.is_file():
+        print(f"\n== patient view: skipped (no Chromium at {CHROMIUM}; apt-get install chromium)")
+        return
+    from playwright.sync_api import sync_playwright
+
+    print(f"\n== patient view in headless Chromium, {runs} x {seconds:g} s (target >= 30 frames/s)")
+    with tempfile.TemporaryDirectory() as tmp, sync_playwright() as p:
+        proc, url = start_server(Path(tmp) / "data")
+        browser = p.chromium.launch(executable_path=str(CHROMIUM), args=FLAGS)
+        try:
+            api = httpx.Client(base_url=url, timeout=30)
+            token = api.post("/api/auth/token", data={"username": "clinician", "password": PASSWORD}).json()
+            api.headers["Authorization"] = f"Bearer {token['access_token']}"
+            results: dict[str, list[dict[str, float]]] = {}
+            for label, with_3d in (("2D view", False), ("2D view, 3D view open", True)):
+                for _ in range(3):  # a real-time session that a stall ends in the safe state: another try
+                    try:
+                        results[label] = _condition(api, browser, url, runs, seconds, with_3d)
+                        break
+                    except SessionEnded as exc:
+                        print(f"  ({label}: the session ended early, {exc}; again)")
+                else:
+                    raise RuntimeError(f"{label}: three sessions ended early; the machine is too loaded")
+        finally:
+            browser.close()
+            proc.terminate()
+            proc.wait(timeout=20)
+
+    def median(rs: list[dict[str, float]]) -> dict[str, float]:
+        return {k: float(np.median([r[k] for r in rs])) for k in rs[0]}
+
+    a, b = median(results["2D view"]), median(results["2D view, 3D view open"])
+    print(_line("2D view (medians of runs)", a))
+    print(_line("2D view, 3D view open", b))
+    print(f"  frames/s 2D alone / with the 3D view: {a['fps'] / max(b['fps'], 1e-9):.2f}x")
+
+
+def _condition(api: Any, browser: Any, url: str, runs: int, seconds: float, with_3d: bool) -> list[dict[str, float]]:
+    """`runs` measurements on a fresh real-time session in a fresh page (the 3D view open or not)."""
+    body = {"patient_id": 1, "scenario": "exp3", "realtime": True, "duration_s": runs * seconds + 30, "rate_hz": 200}
+    sid = api.post("/api/sessions", json=body).json()["id"]
+    api.post(f"/api/sessions/{sid}/start").raise_for_status()
+    page = browser.new_page(viewport={"width": 1280, "height": 900})
+    try:
+        page.goto(f"{url}/patient/{sid}")
+        page.fill("#username", "clinician")
+        page.fill("#password", PASSWORD)
+        page.click("button[type=submit]")
+        page.wait_for_function("window.cuffguardView && window.cuffguardView.messages > 50", timeout=30000)
+        if with_3d:
+            page.get_by_role("button", name="Show the 3D view").click()
+            page.frame_locator("#frame3d").locator("canvas").first.wait_for(timeout=30000)
+            time.sleep(2.0)
+        return [_measure(page, seconds) for _ in range(runs)]
+    finally:
+        page.close()
+        api.post(f"/api/sessions/{sid}/stop")
+        deadline = time.monotonic() + 30
+        while time.monotonic() < deadline and api.get(f"/api/sessions/{sid}").json()["status"] in (
+            "running",
+            "stopping",
+        ):
+            time.sleep(0.2)
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(prog="python -m bench.web", description=__doc__.split("\n\n")[0])
+    parser.add_argument("--seconds", type=float, default=10.0, help="seconds per measurement")
+    parser.add_argument("--runs", type=int, default=3, help="measurements per condition")
+    args = parser.parse_args()
+    bench_web(args.seconds, args.runs)
+
+
+if __name__ == "__main__":
+    main()
