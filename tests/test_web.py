@@ -173,20 +173,21 @@ def test_dashboard_runs_a_session_pause_resume_stop_summary(
     page.page.wait_for_url("**/patient/*", timeout=20000)
     sid = int(page.page.url.rstrip("/").split("/")[-1])
     try:
-        row = api.get(f"/api/sessions/{sid}").json()
-        assert row["mode"] == "fixed_ar" and row["mode_ar_deg"] == -30 and row["realtime"] is False
-        assert row["stiffness"]["k_high_pos"] == 700 and row["stiffness"]["k_low_pos"] is None
+        record = api.get(f"/api/sessions/{sid}").json()
+        assert record["mode"] == "fixed_ar" and record["mode_ar_deg"] == -30 and record["realtime"] is False
+        assert record["stiffness"]["k_high_pos"] == 700 and record["stiffness"]["k_low_pos"] is None
         wait_view(page, "window.cuffguardView.messages > 10")  # the token carried over: no second login
         page.page.click("#back")
-        page.page.wait_for_selector(f"#sessions tbody tr:has-text('{sid}') >> text=Pause")
-        page.page.locator(f"#sessions tbody tr:has-text('{sid}')").get_by_role("button", name="Pause").click()
+        row = f"#sessions tr[data-session='{sid}']"  # its row in the dashboard's table
+        page.page.wait_for_selector(f"{row} >> text=Pause")
+        page.page.locator(row).get_by_role("button", name="Pause").click()
         wait_status(api, sid, ("paused",), timeout_s=10)
-        page.page.locator(f"#sessions tbody tr:has-text('{sid}')").get_by_role("button", name="Resume").click()
+        page.page.locator(row).get_by_role("button", name="Resume").click()
         wait_status(api, sid, ("running",), timeout_s=10)
-        page.page.locator(f"#sessions tbody tr:has-text('{sid}')").get_by_role("button", name="Stop").click()
+        page.page.locator(row).get_by_role("button", name="Stop").click()
         done = wait_status(api, sid, ENDED)
         assert done["status"] == "finished" and done["reason"] == "operator stop", done
-        page.page.locator(f"#sessions tbody tr:has-text('{sid}')").get_by_role("button", name="Summary").click()
+        page.page.locator(row).get_by_role("button", name="Summary").click()
         page.page.wait_for_selector("#summary:has-text('stopped by: operator stop')")
     finally:
         api.post(f"/api/sessions/{sid}/stop")

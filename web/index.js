@@ -344,9 +344,16 @@ async function showSummary(sessionId) {
   ].join("\n");
 }
 
+let shownSessions = "";
+
 async function refreshSessions() {
   if (!selected) return;
   const sessions = await api(`/api/sessions?patient_id=${selected.id}`);
+  // re-render only on a change: a row replaced under the pointer loses the click (mousedown on the old
+  // button, mouseup on the new one), which the 3 s refresh did to Pause and Stop
+  const key = JSON.stringify([selected.id, sessions.map((s) => [s.id, s.status, s.reason, s.threshold])]);
+  if (key === shownSessions) return;
+  shownSessions = key;
   $("#sessions tbody").replaceChildren(
     ...sessions.reverse().map((s) => {
       const actions = el("span");
@@ -358,8 +365,10 @@ async function refreshSessions() {
       if (s.status !== "created") {
         actions.append(button("Download log", () => download(s.id)), button("Summary", () => showSummary(s.id)));
       }
-      return row([String(s.id), s.status + (s.reason ? `: ${s.reason}` : ""), s.mode, thresholdText(s.threshold),
+      const tr = row([String(s.id), s.status + (s.reason ? `: ${s.reason}` : ""), s.mode, thresholdText(s.threshold),
         s.created_at.replace("T", " ").slice(0, 19), actions]);
+      tr.dataset.session = String(s.id);
+      return tr;
     }),
   );
 }
