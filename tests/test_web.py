@@ -180,13 +180,18 @@ def test_dashboard_runs_a_session_pause_resume_stop_summary(
         page.page.click("#back")
         row = f"#sessions tr[data-session='{sid}']"  # its row in the dashboard's table
         page.page.wait_for_selector(f"{row} >> text=Pause")
+        page.page.wait_for_function("document.getElementById('zones-image').naturalWidth > 100", timeout=20000)
+        # each click once the table shows the state it leads to (the row is re-rendered when that changes)
         page.page.locator(row).get_by_role("button", name="Pause").click()
         wait_status(api, sid, ("paused",), timeout_s=10)
+        page.page.wait_for_selector(f"{row} td:nth-child(2):text-is('paused')")
         page.page.locator(row).get_by_role("button", name="Resume").click()
         wait_status(api, sid, ("running",), timeout_s=10)
+        page.page.wait_for_selector(f"{row} td:nth-child(2):text-is('running')")
         page.page.locator(row).get_by_role("button", name="Stop").click()
         done = wait_status(api, sid, ENDED)
         assert done["status"] == "finished" and done["reason"] == "operator stop", done
+        page.page.wait_for_selector(f"{row} td:nth-child(2):text-is('finished: operator stop')")
         page.page.locator(row).get_by_role("button", name="Summary").click()
         page.page.wait_for_selector("#summary:has-text('stopped by: operator stop')")
     finally:
