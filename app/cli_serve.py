@@ -47,12 +47,10 @@ def add_commands(sub: Any) -> None:
     p.set_defaults(func=cmd_serve)
 
 
-OFF = -1  # --viewer-port off (None means: not given)
-
-
-def _viewer_port(text: str) -> int:
+def _viewer_port(text: str) -> int | str:
+    """A port number, or "off" (Settings turns it into no 3D view)."""
     if text.lower() == "off":
-        return OFF
+        return "off"
     try:
         return int(text)
     except ValueError:
@@ -68,10 +66,8 @@ def cmd_serve(args: argparse.Namespace) -> int:
     try:
         settings = Settings.from_env(
             host=args.host, port=args.port, data_dir=args.data, environment="development" if args.dev else None,
-            viewer_port=None if args.viewer_port == OFF else args.viewer_port,
+            viewer_port=args.viewer_port,
         )  # fmt: skip
-        if args.viewer_port == OFF:
-            settings = settings.model_copy(update={"viewer_port": None})
     except ValidationError as exc:
         first = exc.errors()[0]
         raise UsageError(f"{'.'.join(map(str, first['loc'])) or 'settings'}: {first['msg']}") from exc

@@ -42,19 +42,27 @@ def start_server(data: Path) -> tuple[subprocess.Popen[str], str]:
     raise RuntimeError("the server did not start")
 
 
+def login(url: str) -> tuple[httpx.Client, str]:
+    """A client of the server at `url` logged in as the clinician, and its bearer token."""
+    api = httpx.Client(base_url=url, timeout=30)
+    token = str(
+        api.post("/api/auth/token", data={"username": "clinician", "password": PASSWORD}).json()["access_token"]
+    )
+    api.headers["Authorization"] = f"Bearer {token}"
+    return api, token
+
+
 def bench_server(seconds: float = 15.0) -> None:
     with tempfile.TemporaryDirectory() as tmp:
         proc, url = start_server(Path(tmp) / "data")
         try:
-            api = httpx.Client(base_url=url, timeout=30)
-            token = api.post("/api/auth/token", data={"username": "clinician", "password": PASSWORD}).json()
-            api.headers["Authorization"] = f"Bearer {token['access_token']}"
+            api, token = login(url)
             body = {"patient_id": 1, "scenario": "exp3", "realtime": True, "duration_s": seconds + 5, "rate_hz": 500}
             sid = api.post("/api/sessions", json=body).json()["id"]
             latencies: list[list[float]] = [[], [], []]
 
             def client(k: int) -> None:
-                live = url.replace("http://", "ws://") + f"/api/sessions/{sid}/live?token={token['access_token']}"
+                live = url.replace("http://", "ws://") + f"/api/sessions/{sid}/live?token={token}"
                 with connect(live, open_timeout=10) as ws:
                     end = time.monotonic() + seconds + 3
                     while time.monotonic() < end:

@@ -17,10 +17,9 @@ import time
 from pathlib import Path
 from typing import Any
 
-import httpx
 import numpy as np
 
-from bench.server import PASSWORD, start_server
+from bench.server import PASSWORD, login, start_server
 
 CHROMIUM = Path(os.environ.get("CUFFGUARD_CHROMIUM", "/usr/bin/chromium"))
 FLAGS = ["--headless", "--no-sandbox", "--disable-gpu", "--disable-background-networking", "--disable-quic",
@@ -76,9 +75,7 @@ def bench_web(seconds: float = 10.0, runs: int = 3) -> None:
         proc, url = start_server(Path(tmp) / "data")
         browser = p.chromium.launch(executable_path=str(CHROMIUM), args=FLAGS)
         try:
-            api = httpx.Client(base_url=url, timeout=30)
-            token = api.post("/api/auth/token", data={"username": "clinician", "password": PASSWORD}).json()
-            api.headers["Authorization"] = f"Bearer {token['access_token']}"
+            api, _ = login(url)
             results: dict[str, list[dict[str, float]]] = {}
             for label, with_3d in (("2D view", False), ("2D view, 3D view open", True)):
                 for _ in range(3):  # a real-time session that a stall ends in the safe state: another try

@@ -14,15 +14,17 @@ export class ApiError extends Error {
   }
 }
 
-/** fetch JSON from the API with the token; ApiError with the server's message on failure. */
+/** Call the API with the token: the JSON answer, or with `blob: true` the body as a Blob (a PNG, a file). Give
+ * `json` for a JSON body or `body` for another (a FormData upload). ApiError with the server's message. */
 export async function api(path, options = {}) {
-  const headers = { ...(options.headers || {}) };
+  const { json, blob, ...init } = options;
+  const headers = { ...(init.headers || {}) };
   if (token()) headers.Authorization = `Bearer ${token()}`;
-  if (options.json !== undefined) {
+  if (json !== undefined) {
     headers["Content-Type"] = "application/json";
-    options = { ...options, body: JSON.stringify(options.json) };
+    init.body = JSON.stringify(json);
   }
-  const response = await fetch(path, { ...options, headers });
+  const response = await fetch(path, { ...init, headers });
   if (!response.ok) {
     let message = `${response.status} ${response.statusText}`;
     try {
@@ -35,6 +37,7 @@ export async function api(path, options = {}) {
     if (response.status === 401) sessionStorage.removeItem(TOKEN_KEY);
     throw new ApiError(response.status, message);
   }
+  if (blob) return response.blob();
   return response.status === 204 ? null : response.json();
 }
 

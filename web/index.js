@@ -242,14 +242,7 @@ onSubmit($("#generate-form"), async (data) => {
 });
 
 onSubmit($("#upload-form"), async (data) => {
-  const response = await fetch(`/api/patients/${selected.id}/maps`, {
-    method: "POST", headers: { Authorization: `Bearer ${token()}` }, body: data,
-  });
-  if (!response.ok) {
-    const body = await response.json().catch(() => ({}));
-    const detail = Array.isArray(body.detail) ? body.detail.map((d) => d.msg).join("; ") : body.detail;
-    throw new Error(detail || `${response.status} ${response.statusText}`);
-  }
+  await api(`/api/patients/${selected.id}/maps`, { method: "POST", body: data });
   $("#upload-form").reset();
   await refreshMaps();
 });
@@ -265,12 +258,11 @@ async function preview() {
   const summaryQuery = new URLSearchParams(form.threshold.value ? { threshold: form.threshold.value } : {});
   const [zones, png] = await Promise.all([
     api(`/api/patients/${selected.id}/zones?${summaryQuery}`),
-    fetch(`/api/patients/${selected.id}/zones.png?${query}`, { headers: { Authorization: `Bearer ${token()}` } }),
+    api(`/api/patients/${selected.id}/zones.png?${query}`, { blob: true }),
   ]);
-  if (!png.ok) throw new Error(`zone preview: ${png.status} ${png.statusText}`);
   const image = $("#zones-image");
   if (image.src) URL.revokeObjectURL(image.src);
-  image.src = URL.createObjectURL(await png.blob());
+  image.src = URL.createObjectURL(png);
   const map = zones.maps.reduce((best, m) => (Math.abs(m.ar_deg - ar) < Math.abs(best.ar_deg - ar) ? m : best), zones.maps[0]);
   $("#zones-summary").textContent =
     `${zones.zone_count} zones on the ${zones.maps.length} maps the range of motion reaches at ` +
@@ -317,9 +309,7 @@ onSubmit($("#session-form"), async (data) => {
 
 async function downloadFile(path, name) {
   // the API needs the bearer token, which a plain link cannot send: fetch the file, then save the blob
-  const response = await fetch(path, { headers: { Authorization: `Bearer ${token()}` } });
-  if (!response.ok) throw new Error(`${name}: ${response.status} ${response.statusText}`);
-  const url = URL.createObjectURL(await response.blob());
+  const url = URL.createObjectURL(await api(path, { blob: true }));
   el("a", "", { href: url, download: name }).click();
   setTimeout(() => URL.revokeObjectURL(url), 10000);
 }

@@ -25,7 +25,7 @@ from collections.abc import Mapping
 from pathlib import Path
 from typing import Literal, Self
 
-from pydantic import BaseModel, ConfigDict, Field, SecretStr, model_validator
+from pydantic import BaseModel, ConfigDict, Field, SecretStr, field_validator, model_validator
 
 from app.cli_common import profiles_dir, web_dir
 
@@ -51,6 +51,12 @@ class Settings(BaseModel):
     web_dir: Path = Field(default_factory=web_dir, description="the browser pages (dashboard, patient view)")
     viewer_port: int | None = Field(default=8081, ge=0, le=65535, description="3D view (viser) port; None: off")
     max_upload_bytes: int = Field(default=256 * 1024 * 1024, ge=1, description="largest strain-map upload in bytes")
+
+    @field_validator("viewer_port", mode="before")
+    @classmethod
+    def _viewer_off(cls, value: object) -> object:
+        """'off' (flag or environment): no 3D view."""
+        return None if isinstance(value, str) and value.strip().lower() == "off" else value
 
     @model_validator(mode="after")
     def _refuse_weak_secrets(self) -> Self:
@@ -102,7 +108,5 @@ class Settings(BaseModel):
             "viewer_port": "CUFFGUARD_VIEWER_PORT",
         }
         values: dict[str, object] = {field: env[var] for field, var in keys.items() if env.get(var)}
-        if str(values.get("viewer_port", "")).lower() == "off":
-            values["viewer_port"] = None
         values.update({k: v for k, v in overrides.items() if v is not None})
         return cls.model_validate(values)
