@@ -156,7 +156,7 @@ def test_progress_callback_reaches_the_total(tiny_file: Path, tmp_path: Path) ->
 
 
 def test_a_pose_opensim_cannot_solve_is_recorded_and_the_next_one_is_computed(tiny_file: Path) -> None:
-    ev = StrainEvaluator(_spec(tiny_file, other_coordinates=(("ex_c", 5.0),)))
+    ev = StrainEvaluator(_spec(tiny_file, other_coordinates=(("ex_c", 5.0),), equilibrium="opensim"))
     real = ev.model.equilibrateMuscles
     calls = {"n": 0}
 

@@ -16,10 +16,18 @@ A pose is invalid (recorded, never silently wrong) when OpenSim raises while equ
 assembling (INVALID_EQUILIBRIUM), gives a non-finite strain (INVALID_NONFINITE), or a path passes
 through a sphere or ellipsoid it should wrap over (INVALID_WRAP, controller.biomech.wrap_check; off
 with ModelSpec.wrap_tolerance None).
+
+Two ways to the same equilibrium (ModelSpec.equilibrium): "vectorised" (default) reads only the path lengths
+from OpenSim per pose and solves every pose of a slice at once (controller.biomech.equilibrium, the same
+Millard equilibrium, held to OpenSim's to 0.001 % strain by its tests), several times faster; "opensim" calls
+Model.equilibrateMuscles per pose. A model with a muscle the vectorised solver does not cover (not a
+Millard2012EquilibriumMuscle, rigid tendon, no activation dynamics) is evaluated the "opensim" way, and
+describe() says so. muscle_strains() (one pose) always asks OpenSim.
 """
 
 from __future__ import annotations
 
+import itertools
 import math
 import os
 from collections.abc import Mapping
@@ -30,6 +38,7 @@ import numpy as np
 import opensim as osim
 from numpy.typing import NDArray
 
+from controller.biomech.equilibrium import MillardEquilibrium, unsupported
 from controller.biomech.model_builtin import builtin_model
 from controller.biomech.scaling import scale_model
 from controller.biomech.tendon_groups import TendonGroups
@@ -38,6 +47,7 @@ from controller.errors import BiomechError
 
 BUILTIN = "built-in"
 VALID, INVALID_EQUILIBRIUM, INVALID_NONFINITE, INVALID_WRAP = 0, 1, 2, 3
+EQUILIBRIUM_METHODS = ("vectorised", "opensim")
 INVALID_REASONS = {
     INVALID_EQUILIBRIUM: "equilibrium or assembly failed",
     INVALID_NONFINITE: "non-finite strain",
@@ -58,7 +68,8 @@ class CoordinateMap(NamedTuple):
 
 class ModelSpec(NamedTuple):
     """What to build in each process (picklable): model ("built-in" or a .osim path), coordinates, tendon
-    groups, other coordinates' values (degrees / m), and optional patient scaling (m, kg, mode)."""
+    groups, other coordinates' values (degrees / m), optional patient scaling (m, kg, mode), the wrap check's
+    tolerance (None: off) and how the muscle equilibrium is solved (EQUILIBRIUM_METHODS)."""
 
     model: str = BUILTIN
     coordinates: CoordinateMap = CoordinateMap()
@@ -68,6 +79,7 @@ class ModelSpec(NamedTuple):
     body_mass_kg: float | None = None
     scaling: str = "uniform"
     wrap_tolerance: float | None = DEFAULT_TOLERANCE
+    equilibrium: str = "vectorised"
 
 
 def load_model(spec: ModelSpec) -> osim.Model:
@@ -92,6 +104,8 @@ class StrainEvaluator:
     """One model in one process. Constructing it validates the spec (BiomechError listing what exists)."""
 
     def __init__(self, spec: ModelSpec) -> None:
+        if spec.equilibrium not in EQUILIBRIUM_METHODS:
+            raise BiomechError(f"unknown equilibrium {spec.equilibrium!r}; available: {list(EQUILIBRIUM_METHODS)}")
         self.spec = spec
         model = load_model(spec)
         coords = model.getCoordinateSet()
@@ -118,7 +132,10 @@ class StrainEvaluator:
         self._coords = [coords.get(c) for c in spec.coordinates]  # AR, PE, SE
         self._muscles = [muscles.get(m) for m in spec.groups.muscles]
         tol = spec.wrap_tolerance
-        self._wrap_check = None if tol is None else WrapCheck(self._muscles, tol)
+        self._wrap_check = None if tol is None else WrapCheck(self._muscles, tol, moving_coordinates=spec.coordinates)
+        self._not_vectorised = unsupported(self._muscles) if spec.equilibrium == "vectorised" else []
+        use = spec.equilibrium == "vectorised" and not self._not_vectorised
+        self._equilibrium = MillardEquilibrium(self._muscles) if use else None
 
     def _fresh_state(self) -> osim.State:
         """A new initialised state with the other coordinates set (a locked one is unlocked, set, re-locked)."""
@@ -151,15 +168,22 @@ class StrainEvaluator:
     def tendons(self) -> tuple[str, ...]:
         return self.spec.groups.tendons
 
-    def muscle_strains(self, alpha_deg: tuple[float, float, float], activation: float) -> NDArray[np.float64]:
-        """(n_muscles,) tendon strain in percent at alpha [AR, PE, SE] (degrees). Raises RuntimeError
-        (from OpenSim) when the pose cannot be equilibrated."""
+    def _set_pose(self, alpha_deg: tuple[float, float, float]) -> osim.State:
+        """The state at alpha [AR, PE, SE] (degrees), realised to Position; RuntimeError if it cannot assemble."""
         s = self.state
         for c, value in zip(self._coords, alpha_deg, strict=True):
             c.setValue(s, math.radians(value), False)
         self.model.realizePosition(s)
         if s.getNQErr() and np.max(np.abs(s.getQErr().to_numpy())) > 1e-9:
             self.model.assemble(s)
+            if self._wrap_check is not None:
+                self._wrap_check.invalidate()  # assembly may move coordinates the grid does not
+        return s
+
+    def muscle_strains(self, alpha_deg: tuple[float, float, float], activation: float) -> NDArray[np.float64]:
+        """(n_muscles,) tendon strain in percent at alpha [AR, PE, SE] (degrees). Raises RuntimeError
+        (from OpenSim) when the pose cannot be equilibrated."""
+        s = self._set_pose(alpha_deg)
         for m in self._muscles:
             m.setActivation(s, activation)
         self.model.equilibrateMuscles(s)
@@ -171,6 +195,8 @@ class StrainEvaluator:
     ) -> tuple[NDArray[np.float64], NDArray[np.int8]]:
         """One AR map: strain (n_pe, n_se, n_tendons) in percent (NaN where invalid) and the reason codes
         (n_pe, n_se) (VALID or an INVALID_* code)."""
+        if self._equilibrium is not None:
+            return self._slice_vectorised(ar_deg, pe_deg, se_deg, activation)
         strain = np.full((len(pe_deg), len(se_deg), len(self.tendons)), np.nan)
         codes = np.zeros((len(pe_deg), len(se_deg)), dtype=np.int8)
         for j, pe in enumerate(pe_deg):
@@ -190,6 +216,44 @@ class StrainEvaluator:
                 strain[j, k] = self.spec.groups.combine_strains(per_muscle)
         return strain, codes
 
+    def _slice_vectorised(
+        self, ar_deg: float, pe_deg: NDArray[np.float64], se_deg: NDArray[np.float64], activation: float
+    ) -> tuple[NDArray[np.float64], NDArray[np.int8]]:
+        """slice() with path lengths (and the wrap check's points) from OpenSim per pose, and the muscle
+        equilibrium of all the slice's poses solved at once. Same codes, same order of precedence."""
+        assert self._equilibrium is not None
+        n = len(pe_deg) * len(se_deg)
+        lengths = np.full((n, len(self._muscles)), np.nan)  # (n, n_muscles) m
+        codes = np.zeros(n, dtype=np.int8)
+        readings, read = [], []  # the wrap check's input per pose read, and the poses' indices
+        check = self._wrap_check
+        for i, (pe, se) in enumerate(itertools.product(pe_deg, se_deg)):
+            try:
+                s = self._set_pose((ar_deg, float(pe), float(se)))
+                lengths[i] = [m.getLength(s) for m in self._muscles]
+            except RuntimeError:
+                codes[i] = INVALID_EQUILIBRIUM
+                self.state = self._fresh_state()  # a failed assembly may leave the state unusable
+                if check is not None:
+                    check.invalidate()
+                continue
+            if check is not None:
+                readings.append(check.read(s))
+                read.append(i)
+        ok = codes == VALID
+        solved = self._equilibrium.solve(lengths[ok], activation)
+        per_muscle = np.full(lengths.shape, np.nan)
+        per_muscle[ok] = solved.strain_percent
+        codes[np.flatnonzero(ok)[~solved.ok.all(axis=1)]] = INVALID_EQUILIBRIUM  # OpenSim would have raised
+        codes[(codes == VALID) & ~np.all(np.isfinite(per_muscle), axis=1)] = INVALID_NONFINITE
+        if check is not None and readings:
+            wrapped_badly = np.array(read)[check.bad_of(readings)]
+            codes[wrapped_badly[codes[wrapped_badly] == VALID]] = INVALID_WRAP
+        strain = np.full((n, len(self.tendons)), np.nan)
+        strain[codes == VALID] = self.spec.groups.combine_strains(per_muscle[codes == VALID])
+        shape = (len(pe_deg), len(se_deg))
+        return strain.reshape(*shape, len(self.tendons)), codes.reshape(shape)
+
     def describe(self) -> Mapping[str, Any]:
         """Provenance for the maps' metadata."""
         return {
@@ -204,5 +268,13 @@ class StrainEvaluator:
             "scaling": self.spec.scaling,
             "wrap_tolerance": self.spec.wrap_tolerance,
             "opensim_version": osim.GetVersion(),
-            "strain": "Muscle.getTendonStrain after Model.equilibrateMuscles, percent",
+            "equilibrium": self._equilibrium_label(),
+            "strain": "Muscle.getTendonStrain at the muscle equilibrium (see 'equilibrium'), percent",
         }
+
+    def _equilibrium_label(self) -> str:
+        if self._equilibrium is not None:
+            return "vectorised (controller.biomech.equilibrium: OpenSim's Millard equilibrium on its path lengths)"
+        if self._not_vectorised:
+            return f"opensim (Model.equilibrateMuscles; not covered by the vectorised solver: {self._not_vectorised})"
+        return "opensim (Model.equilibrateMuscles per pose)"
