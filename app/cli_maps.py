@@ -11,7 +11,7 @@ from pathlib import Path
 from typing import Any
 
 from app.cli_common import UsageError, finite_float
-from controller.strainmap import StrainMapSet
+from controller.maps import StrainMapSet
 
 
 def cmd_maps_info(args: argparse.Namespace) -> int:

@@ -11,7 +11,7 @@ from pathlib import Path
 import numpy as np
 
 from app.cli_common import UsageError, finite_float, profiles_dir
-from controller.strainmap import StrainMapSet
+from controller.maps import StrainMapSet
 
 
 def _threshold(args: argparse.Namespace) -> float | dict[str, float]:
@@ -128,7 +128,7 @@ def cmd_zones(args: argparse.Namespace) -> int:
 
 def cmd_reference(args: argparse.Namespace) -> int:
     from controller.safety import SafetyField
-    from controller.zoneset import ZoneSet
+    from controller.zones import ZoneSet
 
     field = SafetyField(ZoneSet.load(args.zones))
     r = field.reference([args.ar, args.pe, args.se])

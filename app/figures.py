@@ -15,7 +15,7 @@ import matplotlib.pyplot as plt
 import numpy as np
 
 from controller.atomic_file import atomic_write
-from controller.strainmap import StrainMapSet
+from controller.maps import StrainMapSet
 from controller.zones import ZoneSet, unsafe_mask
 
 

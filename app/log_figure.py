@@ -17,8 +17,8 @@ import numpy as np
 
 from controller.atomic_file import atomic_write
 from controller.control.log_reader import LogReadError, SessionLogData
-from controller.strainmap import StrainMapSet
-from controller.zoneset import ZoneSet
+from controller.maps import StrainMapSet
+from controller.zones import ZoneSet
 
 NAMES = ("AR", "PE", "SE")
 COLOURS = ("tab:purple", "tab:blue", "tab:orange")

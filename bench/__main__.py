@@ -17,10 +17,9 @@ from pathlib import Path
 
 import numpy as np
 
-from controller.ellipse import Ellipse
+from controller.maps import StrainMapSet
 from controller.safety import SafetyField
-from controller.strainmap import StrainMapSet
-from controller.zones import compute_zones, zone_metrics
+from controller.zones import Ellipse, compute_zones, zone_metrics
 
 REPO = Path(__file__).resolve().parents[1]
 BATON = REPO.parent / "shared" / "reference" / "baton" / "strain_maps"
@@ -116,7 +115,7 @@ def bench_closest_point(runs: int, n: int = 20000) -> None:
     print(f"  bracketed Newton (Ellipse.closest_boundary_point): median {statistics.median(fast):.2f} us")
     print(f"  Brent, thesis A.2 (closest_boundary_point_brent):  median {statistics.median(brent):.2f} us")
     print(f"  ratio Brent / Newton: {statistics.median(brent) / statistics.median(fast):.1f}")
-    from controller.ellipse import closest_point_local
+    from controller.zones import closest_point_local
 
     a, b = e.semi_axes
     local = [(float(x), float(y)) for x, y in pts - e.center]

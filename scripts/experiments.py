@@ -20,7 +20,7 @@ from app.log_figure import plot_session
 from controller.control.config import PatientPlacement, SessionConfig
 from controller.control.log_reader import read_log, summarize
 from controller.control.session import run_session
-from controller.strainmap import StrainMapSet
+from controller.maps import StrainMapSet
 
 REPO = Path(__file__).resolve().parents[1]
 BATON = REPO.parent / "shared" / "reference" / "baton" / "strain_maps"

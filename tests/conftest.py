@@ -12,7 +12,7 @@ from pathlib import Path
 import pytest
 from hypothesis import settings
 
-from controller.strainmap import StrainMapSet
+from controller.maps import StrainMapSet
 
 # CI and the test command are deterministic (derandomize: the same examples every run); set
 # HYPOTHESIS_PROFILE=explore to search with fresh random examples and more of them.

@@ -8,7 +8,7 @@ from pathlib import Path
 import numpy as np
 
 from app.cli import main
-from controller.strainmap import StrainMapSet
+from controller.maps import StrainMapSet
 from controller.zones import unsafe_mask
 
 DEMO = Path(__file__).resolve().parents[1] / "profiles" / "demo"

@@ -16,7 +16,7 @@ from controller.biomech.checkpoint import Checkpoint
 from controller.biomech.evaluator import CoordinateMap, StrainEvaluator
 from controller.biomech.tendon_groups import TendonGroups
 from controller.errors import BiomechError
-from controller.strainmap import TENDONS, StrainMapSet
+from controller.maps import TENDONS, StrainMapSet
 
 AR, PE, SE = parse_axis("ar", "-10:10:10"), parse_axis("pe", "20:28:4"), parse_axis("se", "30:34:4")
 

@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 from controller.errors import StrainMapError
-from controller.strainmap import TENDONS, StrainMapMeta, StrainMapSet, save_levels
+from controller.maps import TENDONS, StrainMapMeta, StrainMapSet, save_levels
 from controller.zones import compute_zones, unsafe_mask, zone_metrics
 
 AR, PE, SE = np.arange(0.0, 12.0, 4.0), np.arange(0.0, 20.0, 4.0), np.arange(0.0, 16.0, 4.0)

@@ -103,7 +103,7 @@ def test_slice_shapes_and_validity(tiny_file: Path) -> None:
 
 def test_cli_generates_maps_of_any_model_with_its_own_names(tiny_file: Path, tmp_path: Path) -> None:
     from app.cli import main
-    from controller.strainmap import StrainMapSet
+    from controller.maps import StrainMapSet
 
     groups = tmp_path / "groups.json"
     groups.write_text('{"supraspinatus": ["m"]}')

@@ -12,8 +12,8 @@ import numpy as np
 import pytest
 
 from app.cli import main
-from controller.strainmap import StrainMapSet
-from controller.zoneset import ZoneSet
+from controller.maps import StrainMapSet
+from controller.zones import ZoneSet
 
 REPO = Path(__file__).resolve().parents[1]
 DEMO_MAPS = REPO / "profiles" / "demo" / "strainmaps.npz"

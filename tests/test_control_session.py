@@ -262,7 +262,7 @@ def swaps_taken(monkeypatch: pytest.MonkeyPatch) -> list[Any]:
 def test_commands_pause_resume_zones_and_stop_and_telemetry(tmp_path: Path, swaps_taken: list[Any]) -> None:
     import socket
 
-    from controller.strainmap import StrainMapSet
+    from controller.maps import StrainMapSet
     from controller.zones import compute_zones
 
     with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:

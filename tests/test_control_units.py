@@ -18,7 +18,7 @@ from controller.control.process import DeadlineMonitor
 from controller.control.strain_probe import StrainProbe
 from controller.control.telemetry import CommandReceiver, TelemetryPublisher, send_command
 from controller.errors import ControllerError
-from controller.strainmap import StrainMapSet
+from controller.maps import StrainMapSet
 
 DEMO = StrainMapSet.load(Path(__file__).resolve().parents[1] / "profiles" / "demo" / "strainmaps.npz")
 PROBE = StrainProbe(DEMO)

@@ -10,8 +10,8 @@ import pytest
 from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 
-from controller.ellipse import Ellipse, closest_point_local, local_closest_beta
 from controller.errors import ZoneError
+from controller.zones import Ellipse, closest_point_local, local_closest_beta
 
 semi_major = st.floats(0.5, 80.0)
 ratio = st.floats(1e-3, 1.0)  # b / a, down to 1000:1 eccentricity

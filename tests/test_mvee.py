@@ -11,7 +11,7 @@ from hypothesis import strategies as st
 from hypothesis.extra.numpy import arrays
 
 from controller.errors import ZoneError
-from controller.mvee import mvee
+from controller.zones import mvee
 
 
 def area(A: np.ndarray) -> float:

@@ -11,12 +11,10 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from controller.ellipse import Ellipse
 from controller.errors import KinematicsError, ZoneError
+from controller.maps import StrainMapSet
 from controller.safety import RangeOfMotion, SafetyField
-from controller.strainmap import StrainMapSet
-from controller.zones import compute_zones
-from controller.zoneset import ZoneSet
+from controller.zones import Ellipse, ZoneSet, compute_zones
 
 AR = np.array([-4.0, 0.0, 4.0, 8.0])
 PE = np.arange(-20.0, 157.0, 4.0)

@@ -17,9 +17,9 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from hypothesis.extra.numpy import arrays
 
-import controller.strainmap_file as strainmap_file
+import controller.maps.file as strainmap_file
 from controller.errors import StrainMapError
-from controller.strainmap import TENDONS, StrainMapMeta, StrainMapSet
+from controller.maps import TENDONS, StrainMapMeta, StrainMapSet
 
 DEMO = Path(__file__).resolve().parents[1] / "profiles" / "demo"
 META = StrainMapMeta(model="test", activation=0.0, source="test", created="2024-01-01T00:00:00Z")

@@ -9,8 +9,8 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from app.viewer3d import BELOW, inside_zones, strain_colours, strain_sphere
-from controller.ellipse import Ellipse
 from controller.shoulder import ShoulderFrame
+from controller.zones import Ellipse
 
 
 @settings(max_examples=60)

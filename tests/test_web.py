@@ -251,7 +251,7 @@ def test_patient_view_follows_the_live_session(
 
 
 def test_view_api_matches_the_control_process_zones(api: httpx.Client, live_session: int) -> None:
-    from controller.strainmap import StrainMapSet
+    from controller.maps import StrainMapSet
     from controller.zones import compute_zones
 
     view = api.get(f"/api/sessions/{live_session}/view").json()

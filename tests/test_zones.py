@@ -10,9 +10,8 @@ import numpy as np
 import pytest
 
 from controller.errors import ZoneError
-from controller.strainmap import TENDONS, StrainMapMeta, StrainMapSet
-from controller.zones import compute_zones, unsafe_mask, zone_metrics
-from controller.zoneset import ZoneSet
+from controller.maps import TENDONS, StrainMapMeta, StrainMapSet
+from controller.zones import ZoneSet, compute_zones, unsafe_mask, zone_metrics
 
 REPO = Path(__file__).resolve().parents[1]
 

@@ -6,7 +6,7 @@ from typing import Annotated, Literal
 
 from pydantic import Field
 
-from controller.strainmap import TENDONS
+from controller.maps import TENDONS
 
 Tendon = Literal["supraspinatus", "infraspinatus", "subscapularis", "teres_minor"]
 assert set(TENDONS) == set(Tendon.__args__)  # type: ignore[attr-defined]  # one list of tendons

@@ -40,7 +40,7 @@ from app.sessions import outcome
 from app.store import sessions as store
 from app.store.tables import SessionRecord, StrainMapFile, utc_now
 from controller.control.telemetry import send_command
-from controller.strainmap import TENDONS
+from controller.maps import TENDONS
 
 POLL_S = 0.2
 UNRESPONSIVE_S = 3.0

@@ -24,7 +24,7 @@ from app.core.errors import Conflict, InvalidInput, NotFound, TooLarge
 from app.store.patients import get_active_patient, get_patient
 from app.store.tables import StrainMapFile
 from app.store.usage import sessions_using_maps
-from controller.strainmap import StrainMapSet
+from controller.maps import StrainMapSet
 
 _CHUNK = 1 << 20
 _FILE_NAME = re.compile(r"^[0-9a-f]{32}\.npz$")

@@ -22,7 +22,7 @@ from app.store.maps import stored_path
 from app.store.tables import StrainMapFile
 from controller import safety
 from controller.errors import StrainMapError, ZoneError
-from controller.strainmap import StrainMapSet
+from controller.maps import StrainMapSet
 from controller.zones import ZoneSet, compute_zones
 
 _PLOT_LOCK = threading.Lock()  # matplotlib's pyplot is not thread-safe; requests run in a thread pool

@@ -14,7 +14,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from controller.errors import StrainMapError
-from controller.strainmap import StrainMapMeta, StrainMapSet
+from controller.maps import StrainMapMeta, StrainMapSet
 from controller.zones import compute_zones, unsafe_mask
 
 

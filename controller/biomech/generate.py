@@ -29,7 +29,7 @@ from controller.biomech.evaluator import INVALID_REASONS, VALID, ModelSpec, Stra
 from controller.biomech.grid import check_activations
 from controller.biomech.model_builtin import BUILTIN_LABEL
 from controller.errors import BiomechError
-from controller.strainmap import StrainMapMeta, StrainMapSet, save_levels
+from controller.maps import StrainMapMeta, StrainMapSet, save_levels
 
 CHECKPOINT_S = 5.0
 FloatArray = NDArray[np.float64]

@@ -18,7 +18,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from controller.errors import BiomechError
-from controller.strainmap import TENDONS
+from controller.maps import TENDONS
 
 COMBINE_METHODS = ("mean", "max")
 

@@ -22,7 +22,7 @@ from controller.biomech.evaluator import BUILTIN, ModelSpec
 from controller.biomech.generate import GenerationRequest, generate
 from controller.biomech.grid import DEFAULT_AXES, parse_axis
 from controller.errors import BiomechError
-from controller.strainmap import StrainMapSet
+from controller.maps import StrainMapSet
 
 DEFAULT_REFERENCE = Path(__file__).resolve().parents[3] / "shared" / "reference" / "baton"
 

@@ -39,8 +39,7 @@ from controller.control.session_log import SessionLog
 from controller.control.telemetry import CommandReceiver, TelemetryPublisher
 from controller.errors import ControllerError, ZoneError
 from controller.safety import RangeOfMotion, SafetyField
-from controller.zones import compute_zones
-from controller.zoneset import ZoneSet
+from controller.zones import ZoneSet, compute_zones
 
 RUNNING, PAUSED, HOLDING, STOPPED = "running", "paused", "holding", "stopped"
 

@@ -27,8 +27,8 @@ from controller.control.scheduling import enter_realtime, leave_realtime
 from controller.control.session_log import SessionLog, SessionLogError
 from controller.control.strain_probe import StrainProbe
 from controller.impedance import ImpedanceLaw, StiffnessProfile, WrenchLimits
+from controller.maps import StrainMapSet
 from controller.shoulder import ShoulderFrame
-from controller.strainmap import StrainMapSet
 
 
 def software_version() -> str:

@@ -12,7 +12,7 @@ import math
 
 import numpy as np
 
-from controller.strainmap import StrainMapSet
+from controller.maps import StrainMapSet
 
 
 class StrainProbe:

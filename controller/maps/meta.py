@@ -1,4 +1,4 @@
-"""StrainMapMeta: the conditions a strain-map set was computed for (re-exported by controller.strainmap)."""
+"""StrainMapMeta: the conditions a strain-map set was computed for (public from controller.maps)."""
 
 from __future__ import annotations
 

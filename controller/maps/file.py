@@ -9,7 +9,7 @@ with allow_pickle=False) holding one or more levels (one strain-map set per musc
                  "tendons": [names in the order of strain's last axis], "meta": [{StrainMapMeta fields}, ...]}
 Version 1 (still read): one level; strain (n_ar, n_pe, n_se, n_tendons), no valid member (every pose
 valid), "meta" one object. read_strainmap_file() returns every version in the version-2 shapes.
-This module knows the container, not the meaning: StrainMapSet / StrainMapLevels build and validate the content.
+This module knows the container, not the meaning: StrainMapSet builds and validates the content.
 """
 
 from __future__ import annotations

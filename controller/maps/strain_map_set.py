@@ -6,11 +6,11 @@ uniform grid (one 2-D PE x SE map per AR value), with the conditions it was comp
 Contract: a constructed set is valid (uniform strictly increasing axes, known unique tendons, finite strain
 of the right shape at every valid pose) and immutable (read-only copies of the inputs). `valid` marks the
 poses that could be computed; at an invalid pose the stored strain is a conservative placeholder (each
-tendon's maximum over the valid poses), and controller.zones counts the pose as unsafe. Every deliberate error is a
-StrainMapError saying what is wrong and what would be valid.
+tendon's maximum over the valid poses), and controller.zones.unsafe_mask counts the pose as unsafe. Every
+deliberate error is a StrainMapError saying what is wrong and what would be valid.
 
-Files: save()/load() use the one versioned format of controller.strainmap_file; from_baton() imports the
-BATON reference maps (shared/reference/baton/README.md).
+Files: save()/load() use the one versioned format of controller.maps.file; from_baton() imports the
+BATON reference maps (controller.maps.baton).
 """
 
 from __future__ import annotations
@@ -19,7 +19,6 @@ import json
 import os
 from collections.abc import Sequence
 from functools import cached_property
-from pathlib import Path
 from typing import Any, Self
 
 import numpy as np
@@ -27,22 +26,10 @@ from numpy.typing import ArrayLike
 from scipy.interpolate import RegularGridInterpolator
 
 from controller.errors import StrainMapError
-from controller.strainmap_file import FloatArray, read_strainmap_file, write_strainmap_file
-from controller.strainmap_meta import StrainMapMeta
-
-__all__ = ["BATON_FILES", "BATON_MODEL", "TENDONS", "StrainMapMeta", "StrainMapSet", "save_levels"]
-
-TENDONS = ("supraspinatus", "infraspinatus", "subscapularis", "teres_minor")
-
-# The BATON reference maps (see shared/reference/baton/README.md): file stem -> tendon, grid in degrees.
-BATON_FILES = {
-    "SS_0": "supraspinatus",
-    "IS_0": "infraspinatus",
-    "SuS_0": "subscapularis",
-    "TM_0": "teres_minor",
-}
-BATON_MODEL = "baton right_arm_GH_full_scaled_preservingMass_muscles"
-_BATON_AXES = (np.arange(-90, 102, 4.0), np.arange(-20, 160, 4.0), np.arange(0, 144, 4.0))
+from controller.maps.baton import BATON_AXES, BATON_MODEL, read_baton
+from controller.maps.file import FloatArray, read_strainmap_file, write_strainmap_file
+from controller.maps.meta import StrainMapMeta
+from controller.maps.tendons import TENDONS
 
 
 def save_levels(path: str | os.PathLike[str], sets: Sequence[StrainMapSet]) -> None:
@@ -255,7 +242,7 @@ class StrainMapSet:
         return self.pe, self.se, self.strain[i]
 
     def save(self, path: str | os.PathLike[str]) -> None:
-        """Write this set to path as a one-level strain-map file, atomically (see strainmap_file)."""
+        """Write this set to path as a one-level strain-map file, atomically (see controller.maps.file)."""
         save_levels(path, [self])
 
     @classmethod
@@ -289,22 +276,6 @@ class StrainMapSet:
         """Import the BATON maps (SS_0.npy, IS_0.npy, SuS_0.npy, TM_0.npy, each (48, 45, 36) [AR][PE][SE],
         percent) from folder. meta_overrides replace fields of the default metadata (activation 0, source
         "baton")."""
-        folder = Path(folder)
-        missing = [f"{stem}.npy" for stem in BATON_FILES if not (folder / f"{stem}.npy").is_file()]
-        if missing:
-            raise StrainMapError(
-                f"BATON strain maps missing in {folder}: {missing};"
-                f" expected {[s + '.npy' for s in BATON_FILES]} (the strain_maps/ folder)"
-            )
-        shape = tuple(a.size for a in _BATON_AXES)
-        maps = []
-        for stem in BATON_FILES:
-            try:
-                m = np.load(folder / f"{stem}.npy", allow_pickle=False)
-            except (OSError, ValueError, EOFError) as e:
-                raise StrainMapError(f"{folder / stem}.npy is not a readable .npy array: {e}") from e
-            if m.shape != shape:
-                raise StrainMapError(f"{stem}.npy has shape {m.shape}, expected {shape} [AR][PE][SE]")
-            maps.append(m)
+        tendons, strain = read_baton(folder)
         meta = StrainMapMeta(**{"model": BATON_MODEL, "activation": 0.0, "source": "baton", **meta_overrides})
-        return cls(*_BATON_AXES, tuple(BATON_FILES.values()), np.stack(maps, axis=-1), meta)
+        return cls(*BATON_AXES, tendons, strain, meta)

@@ -16,7 +16,7 @@ from collections.abc import Callable
 import numpy as np
 from scipy.spatial import cKDTree
 
-from controller.ellipse import Ellipse, closest_point_local, local_closest_beta
+from controller.zones import Ellipse, closest_point_local, local_closest_beta
 
 _OUTWARD = 1.0 + 2e-9  # relative push of boundary points off the ellipse, so they test as outside
 # A point is in S when every quadratic form is at least this: a margin of 1e-9 over the boundary, so that a
@@ -105,7 +105,7 @@ class MapSafeSet:
 
     def nearest_safe_near(self, pe: float, se: float, q: tuple[float, float]) -> tuple[float, float]:
         """The local nearest point of S to (pe, se) continued from a previous one, q: the boundary samples
-        nearest to q, each refined toward (pe, se) on its carrier. Used to keep a side (controller.safety)."""
+        nearest to q, each refined toward (pe, se) on its carrier. Used to keep a side (controller.safety.field)."""
         return self._best_refined(pe, se, q)
 
     def nearest_safe(self, pe: float, se: float) -> tuple[float, float]:

@@ -12,7 +12,7 @@ Methods:
 - "tight": a cluster whose ellipse encloses more safe grid points than `max_excess` times its own unsafe
   points is split in two across the ellipse's major axis (at the median), recursively, and each part gets its
   own ellipse. Coverage stays complete (every part's cells are enclosed); the zones overlap, and
-  controller.safety keeps the reference outside all of them.
+  controller.safety.SafetyField keeps the reference outside all of them.
 """
 
 from __future__ import annotations
@@ -23,13 +23,13 @@ from typing import NamedTuple
 import numpy as np
 from sklearn.cluster import DBSCAN
 
-from controller.ellipse import Ellipse
 from controller.errors import ZoneError
-from controller.mvee import mvee
-from controller.strainmap import StrainMapSet
-from controller.zoneset import METHODS, Threshold, ZoneSet, check_threshold
+from controller.maps import StrainMapSet
+from controller.zones.ellipse import Ellipse
+from controller.zones.mvee import mvee
+from controller.zones.zone_set import METHODS, Threshold, ZoneSet, check_threshold
 
-__all__ = ["ZoneMetrics", "ZoneSet", "compute_zones", "unsafe_mask", "zone_metrics"]
+__all__ = ["ZoneMetrics", "compute_zones", "unsafe_mask", "zone_metrics"]
 
 _MAX_SPLIT_DEPTH = 6
 

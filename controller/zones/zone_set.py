@@ -17,8 +17,8 @@ from typing import Any
 import numpy as np
 
 from controller.atomic_file import atomic_write
-from controller.ellipse import Ellipse
 from controller.errors import ZoneError
+from controller.zones.ellipse import Ellipse
 
 FORMAT = "cuffguard-zones"
 VERSION = 1

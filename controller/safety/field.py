@@ -36,26 +36,12 @@ from typing import NamedTuple
 
 import numpy as np
 
-from controller.ellipse import Ellipse, closest_point_local, local_closest_beta
 from controller.errors import KinematicsError, ZoneError
-from controller.safe_set import MapSafeSet
-from controller.zoneset import ZoneSet
+from controller.safety.map_safe_set import MapSafeSet
+from controller.safety.range_of_motion import RangeOfMotion
+from controller.zones import Ellipse, ZoneSet, closest_point_local, local_closest_beta
 
-__all__ = ["MapReference", "RangeOfMotion", "SafetyField", "SafetyReference"]
-
-
-class RangeOfMotion(NamedTuple):
-    """Allowed shoulder angles, (low, high) in degrees each. Defaults: the thesis's feasible ranges."""
-
-    ar: tuple[float, float] = (-90.0, 90.0)
-    pe: tuple[float, float] = (-20.0, 160.0)
-    se: tuple[float, float] = (0.0, 144.0)
-
-    def checked(self) -> RangeOfMotion:
-        for name, (lo, hi) in zip(self._fields, self, strict=True):
-            if not (math.isfinite(lo) and math.isfinite(hi) and lo < hi):
-                raise ZoneError(f"range of motion {name} must be finite (low, high) with low < high, got {lo, hi}")
-        return RangeOfMotion(*(tuple(map(float, r)) for r in self))  # type: ignore[arg-type]
+__all__ = ["MapReference", "SafetyField", "SafetyReference"]
 
 
 @dataclass(frozen=True, slots=True)
