@@ -20,9 +20,10 @@ with ModelSpec.wrap_tolerance None).
 Two ways to the same equilibrium (ModelSpec.equilibrium): "vectorised" (default) reads only the path lengths
 from OpenSim per pose and solves every pose of a slice at once (controller.biomech.equilibrium, the same
 Millard equilibrium, held to OpenSim's to 0.001 % strain by its tests), several times faster; "opensim" calls
-Model.equilibrateMuscles per pose. A model with a muscle the vectorised solver does not cover (not a
-Millard2012EquilibriumMuscle, rigid tendon, no activation dynamics) is evaluated the "opensim" way, and
-describe() says so. muscle_strains() (one pose) always asks OpenSim.
+Model.equilibrateMuscles per pose. Either way the wrap check reads each pose and computes once per slice.
+A model with a muscle the vectorised solver does not cover (not a Millard2012EquilibriumMuscle, rigid
+tendon, no activation dynamics) is evaluated the "opensim" way, and describe() says so.
+muscle_strains() (one pose) always asks OpenSim.
 """
 
 from __future__ import annotations
@@ -194,57 +195,39 @@ class StrainEvaluator:
         self, ar_deg: float, pe_deg: NDArray[np.float64], se_deg: NDArray[np.float64], activation: float
     ) -> tuple[NDArray[np.float64], NDArray[np.int8]]:
         """One AR map: strain (n_pe, n_se, n_tendons) in percent (NaN where invalid) and the reason codes
-        (n_pe, n_se) (VALID or an INVALID_* code)."""
-        if self._equilibrium is not None:
-            return self._slice_vectorised(ar_deg, pe_deg, se_deg, activation)
-        strain = np.full((len(pe_deg), len(se_deg), len(self.tendons)), np.nan)
-        codes = np.zeros((len(pe_deg), len(se_deg)), dtype=np.int8)
-        for j, pe in enumerate(pe_deg):
-            for k, se in enumerate(se_deg):
-                try:
-                    per_muscle = self.muscle_strains((ar_deg, float(pe), float(se)), activation)
-                except RuntimeError:
-                    codes[j, k] = INVALID_EQUILIBRIUM
-                    self.state = self._fresh_state()  # a failed solve may leave the state unusable
-                    continue
-                if not np.all(np.isfinite(per_muscle)):
-                    codes[j, k] = INVALID_NONFINITE
-                    continue
-                if self._wrap_check is not None and self._wrap_check.bad(self.state):
-                    codes[j, k] = INVALID_WRAP
-                    continue
-                strain[j, k] = self.spec.groups.combine_strains(per_muscle)
-        return strain, codes
+        (n_pe, n_se) (VALID or an INVALID_* code, the first that applies in that order).
 
-    def _slice_vectorised(
-        self, ar_deg: float, pe_deg: NDArray[np.float64], se_deg: NDArray[np.float64], activation: float
-    ) -> tuple[NDArray[np.float64], NDArray[np.int8]]:
-        """slice() with path lengths (and the wrap check's points) from OpenSim per pose, and the muscle
-        equilibrium of all the slice's poses solved at once. Same codes, same order of precedence."""
-        assert self._equilibrium is not None
+        Per pose, OpenSim gives the path lengths (vectorised) or the equilibrated strains (opensim), and the
+        wrap check's inputs; the vectorised equilibrium and the wrap check's geometry then run once per slice."""
         n = len(pe_deg) * len(se_deg)
-        lengths = np.full((n, len(self._muscles)), np.nan)  # (n, n_muscles) m
+        values = np.full((n, len(self._muscles)), np.nan)  # (n, n_muscles): path lengths (m) or strains (%)
         codes = np.zeros(n, dtype=np.int8)
-        readings, read = [], []  # the wrap check's input per pose read, and the poses' indices
-        check = self._wrap_check
+        readings, read = [], []  # the wrap check's inputs, and the poses they belong to
+        check, solver = self._wrap_check, self._equilibrium
         for i, (pe, se) in enumerate(itertools.product(pe_deg, se_deg)):
+            alpha = (ar_deg, float(pe), float(se))
             try:
-                s = self._set_pose((ar_deg, float(pe), float(se)))
-                lengths[i] = [m.getLength(s) for m in self._muscles]
+                if solver is not None:
+                    s = self._set_pose(alpha)
+                    values[i] = [m.getLength(s) for m in self._muscles]
+                else:
+                    values[i] = self.muscle_strains(alpha, activation)
             except RuntimeError:
                 codes[i] = INVALID_EQUILIBRIUM
-                self.state = self._fresh_state()  # a failed assembly may leave the state unusable
+                self.state = self._fresh_state()  # a failed solve may leave the state unusable
                 if check is not None:
                     check.invalidate()
                 continue
             if check is not None:
-                readings.append(check.read(s))
+                readings.append(check.read(self.state))
                 read.append(i)
-        ok = codes == VALID
-        solved = self._equilibrium.solve(lengths[ok], activation)
-        per_muscle = np.full(lengths.shape, np.nan)
-        per_muscle[ok] = solved.strain_percent
-        codes[np.flatnonzero(ok)[~solved.ok.all(axis=1)]] = INVALID_EQUILIBRIUM  # OpenSim would have raised
+        per_muscle = values
+        if solver is not None:
+            ok = codes == VALID
+            solved = solver.solve(values[ok], activation)
+            per_muscle = np.full(values.shape, np.nan)
+            per_muscle[ok] = solved.strain_percent
+            codes[np.flatnonzero(ok)[~solved.ok.all(axis=1)]] = INVALID_EQUILIBRIUM  # where OpenSim would raise
         codes[(codes == VALID) & ~np.all(np.isfinite(per_muscle), axis=1)] = INVALID_NONFINITE
         if check is not None and readings:
             wrapped_badly = np.array(read)[check.bad_of(readings)]

@@ -200,7 +200,8 @@ def _unit(
 ) -> NDArray[np.float64]:
     """(n, 3) points in ground (m) -> the surface's unit-sphere coordinates."""
     x_frame = np.einsum("ni,nij->nj", x_ground - p_ground_frame, R_ground_frame)  # R^T (x - p)
-    return (x_frame - s.p_frame_wrap) @ s.R_frame_wrap / s.radii
+    # einsum, not @: a BLAS call here starts BLAS threads that spin against the other workers (2 cores)
+    return np.einsum("ni,ij->nj", x_frame - s.p_frame_wrap, s.R_frame_wrap) / s.radii
 
 
 def _ranges(n: NDArray[np.intp]) -> NDArray[np.intp]:
