@@ -12,7 +12,7 @@ from tqdm import tqdm
 
 from app.cli_common import UsageError, finite_float, profiles_dir
 from controller.control.config import PatientPlacement, SessionConfig
-from controller.control.controller import TickResult
+from controller.control.law import TickResult
 from controller.control.modes import MODES
 
 

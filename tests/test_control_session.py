@@ -244,18 +244,18 @@ def test_deadline_misses_enter_the_safe_state(tmp_path: Path) -> None:
 def swaps_taken(monkeypatch: pytest.MonkeyPatch) -> list[Any]:
     """The zone swaps the loop takes (the real ZoneSwapper, recorded), so that a simulated session can slow down
     until the zone helper process has answered instead of guessing its wall time."""
-    import controller.control.process as process
+    import controller.control.loop as loop
 
     taken: list[Any] = []
 
-    class RecordingSwapper(process.ZoneSwapper):
+    class RecordingSwapper(loop.ZoneSwapper):
         def take(self) -> Any:
             ready = super().take()
             if ready is not None:
                 taken.append(ready)
             return ready
 
-    monkeypatch.setattr(process, "ZoneSwapper", RecordingSwapper)
+    monkeypatch.setattr(loop, "ZoneSwapper", RecordingSwapper)
     return taken
 
 

@@ -12,9 +12,10 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+from controller.control.commands import COMMANDS, Command, operator_command, threshold_command, zones_command
 from controller.control.messages import CHANNELS
 from controller.control.modes import ExerciseMode, ModeError
-from controller.control.process import DeadlineMonitor
+from controller.control.safe_state import DeadlineMonitor
 from controller.control.strain_probe import StrainProbe
 from controller.control.telemetry import CommandReceiver, TelemetryPublisher, send_command
 from controller.errors import ControllerError
@@ -71,6 +72,22 @@ def test_commands_arrive_and_garbage_is_rejected() -> None:
     assert rx.rejected == 2
     assert rx.poll() == []
     rx.close()
+
+
+def test_command_builders_make_what_the_receiver_takes() -> None:
+    """The supervisor's commands come from controller.control.commands; the receiver takes exactly those names."""
+    rx = CommandReceiver(("127.0.0.1", 0))
+    assert rx.port is not None
+    sent = [operator_command(c) for c in (Command.PAUSE, Command.RESUME, Command.STOP)]
+    sent += [threshold_command({"supraspinatus": 2.0}), zones_command({"format": "cuffguard-zones"})]
+    for message in sent:
+        send_command(rx.port, message)
+    time.sleep(0.05)
+    assert rx.poll() == sent and rx.rejected == 0
+    assert [m["command"] for m in sent] == list(COMMANDS)
+    rx.close()
+    with pytest.raises(ValueError, match="not an operator command"):
+        operator_command(Command.THRESHOLD)
 
 
 def test_deadline_monitor_budget() -> None:

@@ -39,6 +39,7 @@ from app.models.threshold import ThresholdBase
 from app.sessions import outcome
 from app.store import sessions as store
 from app.store.tables import SessionRecord, StrainMapFile, utc_now
+from controller.control.commands import Command, operator_command, threshold_command
 from controller.control.telemetry import send_command
 from controller.maps import TENDONS
 
@@ -129,7 +130,7 @@ class SessionSupervisor:
         self._thread.join(5.0)
         for w in list(self._watched.values()):
             with contextlib.suppress(OSError):
-                send_command(w.command_port, {"command": "stop"})
+                send_command(w.command_port, operator_command(Command.STOP))
         deadline = time.monotonic() + timeout_s
         while self._watched and time.monotonic() < deadline:
             for w in list(self._watched.values()):
@@ -178,16 +179,20 @@ class SessionSupervisor:
             db.commit()
             self._adopt(Watched(row.id, proc.pid, command_port, path, proc=proc, sock=sock))
 
-    def command(self, db: Session, row: SessionRecord, command: str) -> None:
+    def command(self, db: Session, row: SessionRecord, command: Command) -> None:
         """pause | resume | stop, sent to the control process; the status follows (Conflict if it cannot)."""
-        allowed = {"pause": ("running",), "resume": ("paused",), "stop": ("running", "paused", "stopping")}
+        allowed = {
+            Command.PAUSE: ("running",),
+            Command.RESUME: ("paused",),
+            Command.STOP: ("running", "paused", "stopping"),
+        }
         if row.status not in allowed[command]:
             raise Conflict(f"session {row.id} is {row.status}; {command} needs it {' or '.join(allowed[command])}")
         watched = self._watched.get(row.id)
         if watched is None:
             raise Conflict(f"session {row.id} has no control process this server watches")
-        send_command(watched.command_port, {"command": command})
-        row.status = {"pause": "paused", "resume": "running", "stop": "stopping"}[command]
+        send_command(watched.command_port, operator_command(command))
+        row.status = {Command.PAUSE: "paused", Command.RESUME: "running", Command.STOP: "stopping"}[command]
         db.commit()
 
     def set_threshold(self, db: Session, row: SessionRecord, threshold: ThresholdBase) -> None:
@@ -198,7 +203,7 @@ class SessionSupervisor:
             raise Conflict(f"session {row.id} is {row.status}; a threshold change needs it running or paused")
         maps = db.get(StrainMapFile, row.map_id) if row.map_id is not None else None
         tendons = tuple(maps.tendons) if maps is not None else TENDONS
-        send_command(watched.command_port, {"command": "threshold", "threshold": threshold.for_zones(tendons)})
+        send_command(watched.command_port, threshold_command(threshold.for_zones(tendons)))
         row.request = {**row.request, "threshold": threshold.model_dump(mode="json")}
         db.commit()
 

@@ -8,7 +8,7 @@ implements the same Protocol: step() then waits for the next FRI cycle instead o
 
 from __future__ import annotations
 
-from typing import NamedTuple, Protocol, runtime_checkable
+from typing import Any, NamedTuple, Protocol, runtime_checkable
 
 import numpy as np
 
@@ -47,4 +47,14 @@ class Backend(Protocol):
 
     def close(self) -> None:
         """Release the robot (real: stop the FRI session; sim: free the simulation). Idempotent."""
+        ...
+
+
+@runtime_checkable
+class SimulationTruth(Protocol):
+    """A simulated backend's ground truth (what a real robot cannot know), which the session log records."""
+
+    def truth(self) -> dict[str, Any]:
+        """At least alpha_deg (3,) [AR, PE, SE] in degrees and tau_patient_Nm (3,) Nm: the simulated patient's
+        shoulder angles and the torques they apply (see MujocoBackend.truth for the rest)."""
         ...

@@ -3,9 +3,13 @@
 messages    the telemetry and log message types (pydantic, one source for MCAP schemas, UDP and browser)
 modes       exercise modes (free, fixed_ar, fixed_position) as constraints on the safety input and reference
 guard       the command guard every joint-torque command passes through
-controller  the pure per-tick controller: (robot state, dt) -> joint torque command and everything to log
+law         the control law: SafetyController, (robot state, dt) -> joint torque command and everything to log
 session_log the MCAP session log (written by a background thread, chunked, readable after a kill)
 log_reader  reading a session log back into arrays; summary
 telemetry   decimated, never-blocking UDP telemetry out and commands in
-process     the session loop around a backend, its safe state, and the module entry point
+commands    the names of the commands the loop takes (shared with the server's supervisor) and their builders
+loop        the session loop around a backend, its states (LoopState)
+safe_state  the hold (safe state, pause, end of session) and the deadline monitor
+zone_swap   new zones built in a helper process and swapped in at a tick boundary
+session     a session built from its SessionConfig and run (the module entry point, __main__, calls it)
 """

@@ -13,7 +13,7 @@ from typing import Any
 import numpy as np
 import pinocchio as pin
 
-from controller.control.controller import SafetyController, TickResult
+from controller.control.law import SafetyController, TickResult
 from controller.control.strain_probe import StrainProbe
 from controller.shoulder import ShoulderFrame
 

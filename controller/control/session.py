@@ -1,6 +1,6 @@
 """Build a session from its SessionConfig and run it: the maps, zones and safety field, the shoulder frame, the
 robot model, the backend, the control law, the command guard and the session log; then the loop
-(controller.control.process). SIGTERM and SIGINT end the session through its hold, and the log is closed.
+(controller.control.loop). SIGTERM and SIGINT end the session through its hold, and the log is closed.
 """
 
 from __future__ import annotations
@@ -18,14 +18,16 @@ from typing import Any
 
 import numpy as np
 
+from controller.backends import Backend
 from controller.control.config import SessionConfig
-from controller.control.controller import SafetyController, TickResult
 from controller.control.guard import CommandGuard
-from controller.control.process import SessionOutcome, make_field, run_loop
+from controller.control.law import SafetyController, TickResult
+from controller.control.loop import SessionOutcome, run_loop
 from controller.control.records import TickMessageBuilder
 from controller.control.scheduling import enter_realtime, leave_realtime
 from controller.control.session_log import SessionLog, SessionLogError
 from controller.control.strain_probe import StrainProbe
+from controller.control.zone_swap import make_field
 from controller.impedance import ImpedanceLaw, StiffnessProfile, WrenchLimits
 from controller.maps import StrainMapSet
 from controller.shoulder import ShoulderFrame
@@ -38,7 +40,7 @@ def software_version() -> str:
         return "unknown"
 
 
-def make_backend(config: SessionConfig) -> Any:
+def make_backend(config: SessionConfig) -> Backend:
     """The backend a config asks for (only the MuJoCo stand-in so far; the FRI bridge comes later)."""
     from controller.backends.mujoco_backend import MujocoBackend
 
@@ -83,7 +85,7 @@ def build_controller(config: SessionConfig, maps: StrainMapSet, robot: Any) -> S
 
 def run_session(
     config: SessionConfig,
-    backend: Any | None = None,
+    backend: Backend | None = None,
     on_tick: Callable[[float, TickResult | None], None] | None = None,
     handle_signals: bool = False,
 ) -> SessionOutcome:

@@ -7,9 +7,9 @@ is unaffected when the server restarts; the server finds the stream again on the
 one JSON object, well under the 64 KiB limit. TCP, pipes or a multiprocessing queue can all block the writer
 when the reader stalls, and shared memory would need a lock or a ring buffer of our own.
 
-Commands come the same way: the control process binds a UDP port and polls it without blocking once per tick:
-{"command": "pause" | "resume" | "stop"}, {"command": "threshold", "threshold": 2.6 | {"supraspinatus": 2.0}}, or
-{"command": "zones", "zones": <a ZoneSet's JSON dict for the session's AR grid>}.
+Commands come the same way: the control process binds a UDP port and polls it without blocking once per tick;
+their names and shapes are in controller.control.commands (a datagram whose "command" is not one of them is
+rejected).
 """
 
 from __future__ import annotations
@@ -20,10 +20,10 @@ from typing import Any
 
 import msgspec
 
+from controller.control.commands import COMMANDS
 from controller.errors import ControllerError
 
 _ENCODER = msgspec.json.Encoder()
-COMMANDS = ("pause", "resume", "stop", "threshold", "zones")
 
 
 class TelemetryPublisher:

@@ -13,6 +13,7 @@ from app.models.sessions import SessionCreate, SessionPublic
 from app.models.threshold import ThresholdBase
 from app.store import sessions
 from app.store.tables import SessionRecord, User
+from controller.control.commands import Command
 
 router = APIRouter(prefix="/api/sessions", tags=["sessions"])
 
@@ -58,7 +59,7 @@ def start_session(session_id: SessionId, _: SessionOperator, context: ContextDep
     return sessions.to_public(row)
 
 
-def _command(session_id: int, command: str, context: ContextDep, db: DbDep) -> SessionPublic:
+def _command(session_id: int, command: Command, context: ContextDep, db: DbDep) -> SessionPublic:
     row = sessions.get_session(db, session_id)
     context.supervisor.command(db, row, command)
     return sessions.to_public(row)
@@ -67,20 +68,20 @@ def _command(session_id: int, command: str, context: ContextDep, db: DbDep) -> S
 @router.post("/{session_id}/pause", response_model=SessionPublic, responses={409: {"description": "not running"}})
 def pause_session(session_id: SessionId, _: SessionOperator, context: ContextDep, db: DbDep) -> SessionPublic:
     """Hold the arm's pose (high stiffness) without ending the session."""
-    return _command(session_id, "pause", context, db)
+    return _command(session_id, Command.PAUSE, context, db)
 
 
 @router.post("/{session_id}/resume", response_model=SessionPublic, responses={409: {"description": "not paused"}})
 def resume_session(session_id: SessionId, _: SessionOperator, context: ContextDep, db: DbDep) -> SessionPublic:
     """Back to patient-led motion."""
-    return _command(session_id, "resume", context, db)
+    return _command(session_id, Command.RESUME, context, db)
 
 
 @router.post("/{session_id}/stop", response_model=SessionPublic, responses={409: {"description": "not active"}})
 def stop_session(session_id: SessionId, _: SessionOperator, context: ContextDep, db: DbDep) -> SessionPublic:
     """End the session: the control process holds the pose for its hold time, closes the log and exits
     (status `stopping`, then `finished`)."""
-    return _command(session_id, "stop", context, db)
+    return _command(session_id, Command.STOP, context, db)
 
 
 @router.put("/{session_id}/threshold", response_model=SessionPublic, responses={409: {"description": "not active"}})
