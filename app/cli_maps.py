@@ -11,6 +11,7 @@ from pathlib import Path
 from typing import Any
 
 from app.cli_common import UsageError, finite_float
+from controller.biomech.evaluator import EQUILIBRIUM_METHODS
 from controller.maps import StrainMapSet
 
 
@@ -81,6 +82,7 @@ def cmd_maps_generate(args: argparse.Namespace) -> int:
         body_mass_kg=args.body_mass,
         scaling=args.scaling,
         wrap_tolerance=None if args.wrap_tolerance == "off" else _wrap_tolerance(args.wrap_tolerance),
+        equilibrium=args.equilibrium,
     )
     axes = {name: parse_axis(name, getattr(args, name) or DEFAULT_AXES[name]) for name in ("ar", "pe", "se")}
     request = GenerationRequest(spec, axes["ar"], axes["pe"], axes["se"], parse_activations(args.activation))
@@ -220,6 +222,12 @@ def add_commands(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> No
     gen.add_argument("--groups", type=Path, help="JSON {tendon: [muscle, ...]} (default: the shoulder model's)")
     gen.add_argument("--combine", choices=("mean", "max"), default="mean", help="a tendon's strain from its muscles")
     gen.add_argument("--wrap-tolerance", default="0.1", help="wrap check depth, fraction of the radii, or off")
+    gen.add_argument(
+        "--equilibrium",
+        choices=EQUILIBRIUM_METHODS,
+        default=EQUILIBRIUM_METHODS[0],
+        help="the muscles' equilibrium: all poses of a map at once in numpy (default), or OpenSim's per pose",
+    )
     gen.add_argument("--quiet", action="store_true", help="no progress bar")
     # `--ar -90:90:4`: argparse takes values starting with "-" for options unless they look like negative
     # numbers; let START:STOP:STEP with a negative START count as one (argparse reads this attribute).

@@ -9,6 +9,8 @@ maps silently stop being OpenSim's maps; these tests fail instead. The bound is 
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import numpy as np
 import opensim as osim
 import pytest
@@ -88,7 +90,7 @@ def test_a_slice_gives_opensim_codes_and_strains() -> None:
     pe, se = np.array([-20.0, 40.0, 100.0, 156.0]), np.array([0.0, 52.0, 140.0])
     fast = StrainEvaluator(ModelSpec())
     reference = StrainEvaluator(ModelSpec(equilibrium="opensim"))
-    for ar in (-90.0, 30.0):  # AR -90: [-90, -20, 52] is wrapped badly (code 3)
+    for ar in (-90.0, 30.0):
         strain, codes = fast.slice(ar, pe, se, 0.3)
         ref_strain, ref_codes = reference.slice(ar, pe, se, 0.3)
         assert np.array_equal(codes, ref_codes)
@@ -132,3 +134,18 @@ def test_muscles_it_does_not_cover_are_named_and_left_to_opensim() -> None:
     assert len(names) == 2 and names[0].startswith("thelen (Thelen2003Muscle") and names[1] == "rigid (rigid tendon)"
     with pytest.raises(ValueError, match="thelen"):
         MillardEquilibrium([thelen])
+
+
+def test_cli_generates_the_same_maps_with_either_equilibrium(tmp_path: Path) -> None:
+    from app.cli import main
+
+    grid = ["--ar", "-90:-86:4", "--pe", "-20:-16:4", "--se", "48:56:4", "--quiet"]
+    arrays = {}
+    for method in ("vectorised", "opensim"):
+        out = tmp_path / f"{method}.npz"
+        assert main(["maps", "generate", "--model", "built-in", "--out", str(out), "--equilibrium", method, *grid]) == 0
+        with np.load(out) as f:
+            arrays[method] = (f["strain"], f["valid"])
+    (fast, fast_valid), (ref, ref_valid) = arrays["vectorised"], arrays["opensim"]
+    assert np.array_equal(fast_valid, ref_valid)
+    assert np.max(np.abs(fast - ref)) <= BOUND_PERCENT
