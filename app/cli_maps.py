@@ -11,7 +11,7 @@ from pathlib import Path
 from typing import Any
 
 from app.cli_common import UsageError, finite_float
-from controller.biomech.evaluator import EQUILIBRIUM_METHODS
+from controller.biomech.options import COMBINE_METHODS, DEFAULT_COMBINE, DEFAULT_EQUILIBRIUM, EQUILIBRIUM_METHODS
 from controller.maps import StrainMapSet
 
 
@@ -169,6 +169,7 @@ def cmd_maps_compare(args: argparse.Namespace) -> int:
         f"  zones at {c.threshold:g} % (max over tendons): IoU of unsafe grid points {c.unsafe_iou:.3f},"
         f" of points inside ellipses {c.zone_iou:.3f}"
     )
+    print(f"  {args.b}'s unsafe grid points inside {args.a}'s zones: {c.coverage:.3f}")
     for tendon, pose, diff in c.worst:
         print(f"  largest: {tendon} at [AR, PE, SE] = {list(pose)} deg: {diff:+.2f} %")
     return 0
@@ -177,7 +178,7 @@ def cmd_maps_compare(args: argparse.Namespace) -> int:
 def cmd_maps_validate(args: argparse.Namespace) -> int:
     from controller.biomech.validate import run_validation
 
-    return run_validation(args.reference, args.workers, args.out)
+    return run_validation(args.reference, args.generic_model, args.workers, args.out)
 
 
 def _positive_int(text: str) -> int:
@@ -220,12 +221,17 @@ def add_commands(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> No
         "--set", action="append", default=[], metavar="COORD=VALUE", help="another coordinate's value (deg or m)"
     )
     gen.add_argument("--groups", type=Path, help="JSON {tendon: [muscle, ...]} (default: the shoulder model's)")
-    gen.add_argument("--combine", choices=("mean", "max"), default="mean", help="a tendon's strain from its muscles")
+    gen.add_argument(
+        "--combine",
+        choices=COMBINE_METHODS,
+        default=DEFAULT_COMBINE,
+        help="a tendon's strain from its fascicles' (default %(default)s: the most strained fascicle, conservative)",
+    )
     gen.add_argument("--wrap-tolerance", default="0.1", help="wrap check depth, fraction of the radii, or off")
     gen.add_argument(
         "--equilibrium",
         choices=EQUILIBRIUM_METHODS,
-        default=EQUILIBRIUM_METHODS[0],
+        default=DEFAULT_EQUILIBRIUM,
         help="the muscles' equilibrium: all poses of a map at once in numpy (default), or OpenSim's per pose",
     )
     gen.add_argument("--quiet", action="store_true", help="no progress bar")
@@ -244,6 +250,11 @@ def add_commands(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> No
 
     val = maps_sub.add_parser("validate", help="the slow validation against the BATON reference (figures for docs)")
     val.add_argument("--reference", type=Path, help="the BATON folder (default ../shared/reference/baton)")
+    val.add_argument(
+        "--generic-model",
+        type=Path,
+        help="the generic Thoracoscapular model (default ../shared/reference/tsm/ThoracoscapularShoulderModel.osim)",
+    )
     val.add_argument("--workers", type=_positive_int, default=2)
     val.add_argument("--out", type=Path, default=Path("out/validate"), help="folder for the generated maps")
     val.set_defaults(func=cmd_maps_validate)

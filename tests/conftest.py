@@ -21,6 +21,7 @@ settings.register_profile("explore", max_examples=1000, deadline=None)
 settings.load_profile(os.environ.get("HYPOTHESIS_PROFILE", "deterministic"))
 
 BATON_DIR = Path(__file__).resolve().parents[2] / "shared" / "reference" / "baton"
+TSM_MODEL = Path(__file__).resolve().parents[2] / "shared" / "reference" / "tsm" / "ThoracoscapularShoulderModel.osim"
 
 
 @pytest.fixture(scope="session")
@@ -29,6 +30,14 @@ def baton_dir() -> Path:
     if not (BATON_DIR / "strain_maps").is_dir():
         pytest.skip(f"BATON reference data not found at {BATON_DIR} (shared/reference/baton is optional)")
     return BATON_DIR
+
+
+@pytest.fixture(scope="session")
+def tsm_model() -> Path:
+    """The generic Thoracoscapular Shoulder Model (.osim) the built-in model is derived from."""
+    if not TSM_MODEL.is_file():
+        pytest.skip(f"generic Thoracoscapular model not found at {TSM_MODEL} (shared/reference/tsm is optional)")
+    return TSM_MODEL
 
 
 @pytest.fixture(scope="session")

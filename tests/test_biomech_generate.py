@@ -3,7 +3,9 @@ an interruption, and bad inputs that give one clear error and leave nothing behi
 
 from __future__ import annotations
 
+import json
 import os
+import re
 from pathlib import Path
 
 import numpy as np
@@ -14,7 +16,7 @@ from app.cli import main
 from controller.biomech import GenerationRequest, ModelSpec, generate, parse_activations, parse_axis
 from controller.biomech.checkpoint import Checkpoint
 from controller.biomech.evaluator import CoordinateMap, StrainEvaluator
-from controller.biomech.tendon_groups import TendonGroups
+from controller.biomech.tendon_groups import DEFAULT_GROUPS, TendonGroups
 from controller.errors import BiomechError
 from controller.maps import TENDONS, StrainMapSet
 
@@ -82,6 +84,38 @@ def test_a_checkpoint_of_another_request_is_not_used(tmp_path: Path) -> None:
     maps = generate(GenerationRequest(ModelSpec(), AR, PE, SE), out, progress=False)[0]
     assert np.all(maps.strain > -50) and np.all(np.isfinite(maps.strain))
     assert not Checkpoint.path_for(out).exists()
+
+
+def test_a_checkpoint_of_an_edited_model_file_is_not_used(tmp_path: Path, tsm_model: Path) -> None:
+    # the request names the same file, but the file changed: its finished slices must not be resumed
+    model = tmp_path / "model.osim"
+    model.write_bytes(tsm_model.read_bytes())
+    request = GenerationRequest(ModelSpec(model=str(model)), AR, PE, SE)
+    before = request.key()
+    model.write_bytes(tsm_model.read_bytes() + b"\n")
+    assert request.key() != before
+
+
+def test_cli_carries_a_model_whose_coordinates_and_muscles_are_named_otherwise(tmp_path: Path, tsm_model: Path) -> None:
+    # a copy of the generic model with its glenohumeral coordinates and cuff muscles renamed (as another
+    # lab's model would be): --coordinates and --groups must give the same maps as the original names
+    renames = {"axial_rot": "gh_rotation", "plane_elv": "gh_plane", "shoulder_elv": "gh_elevation"}
+    renames |= {m: f"cuff_{k}" for k, m in enumerate(m for g in DEFAULT_GROUPS.values() for m in g)}
+    text = tsm_model.read_text()
+    for old, new in renames.items():
+        text = re.sub(rf"\b{old}\b", new, text)
+    renamed = tmp_path / "renamed.osim"
+    renamed.write_text(text)
+    groups = tmp_path / "groups.json"
+    groups.write_text(json.dumps({t: [renames[m] for m in ms] for t, ms in DEFAULT_GROUPS.items()}))
+    grid = ["--ar", "-10:10:10", "--pe", "20:28:4", "--se", "30:34:4", "--quiet"]
+    argv = ["maps", "generate", "--model", str(renamed), "--out", str(tmp_path / "renamed.npz"), *grid]
+    assert main([*argv, "--coordinates", "gh_rotation,gh_plane,gh_elevation", "--groups", str(groups)]) == 0
+    assert main(["maps", "generate", "--model", str(tsm_model), "--out", str(tmp_path / "original.npz"), *grid]) == 0
+    a, b = StrainMapSet.load(tmp_path / "renamed.npz"), StrainMapSet.load(tmp_path / "original.npz")
+    assert a.strain.shape == (3, 3, 2, 4) and np.array_equal(a.valid, b.valid)
+    assert np.allclose(a.strain[a.valid], b.strain[b.valid], atol=1e-12)
+    assert a.meta.details["coordinates"] == {"ar": "gh_rotation", "pe": "gh_plane", "se": "gh_elevation"}
 
 
 @pytest.mark.parametrize(

@@ -1,5 +1,5 @@
-"""The built-in model (built in code, no external file), its agreement with the reference model it takes
-its numbers from, patient scaling, and the wrap check."""
+"""The built-in model (built in code, no external file), its agreement with the generic Thoracoscapular
+model it takes its numbers from, patient scaling (and that it makes no artefacts), and the wrap check."""
 
 from __future__ import annotations
 
@@ -26,11 +26,46 @@ def test_builtin_model_has_the_cuff_and_the_glenohumeral_coordinates() -> None:
     assert 0.2 < UPPER_ARM_LENGTH_M < 0.35
 
 
-def test_builtin_model_reproduces_the_reference_model(baton_dir: Path) -> None:
-    model_file = next((baton_dir / "models").glob("*.osim"))
-    builtin, reference = StrainEvaluator(ModelSpec()), StrainEvaluator(ModelSpec(model=str(model_file)))
+def test_builtin_model_reproduces_the_generic_model(tsm_model: Path) -> None:
+    builtin, generic = StrainEvaluator(ModelSpec()), StrainEvaluator(ModelSpec(model=str(tsm_model)))
     for pose in POSES:
-        assert np.allclose(builtin.muscle_strains(pose, 0.0), reference.muscle_strains(pose, 0.0), atol=1e-9)
+        for activation in (0.0, 0.5):
+            assert np.allclose(
+                builtin.muscle_strains(pose, activation), generic.muscle_strains(pose, activation), atol=1e-9
+            )
+
+
+# Patient scaling must not make artefacts (slack tendons, jumps between neighbouring poses) that the generic
+# model does not have. Measured on the generic model, full reference grid (77,760 poses): the slackest tendon
+# is teres minor at -0.42 % (AR -90, PE 24, SE 0); the largest steps between neighbouring 4-degree poses are
+# 0.33 (SS), 4.9 (IS), 2.6 (SuS), 0.42 (TM) % strain, all where a path's wrap changes surface (the published
+# maps have IS steps up to 4.8 % too). The anisotropically scaled BATON model, for contrast, goes to -14.8 %.
+# Bounds: no tendon below -1 % (slack beyond the generic model's own, with margin), and no step larger than
+# the generic model's largest on the same maps plus 0.25 % (uniform scaling keeps every ratio of lengths;
+# what remains is the wrap solver's absolute tolerance at the poses where a wrap engages).
+SLACKEST_PERCENT = -1.0
+STEP_MARGIN_PERCENT = 0.25
+AR_NEIGHBOURS = [-70.0, -66.0]  # two adjacent maps holding the generic model's largest infraspinatus steps
+
+
+def _neighbour_steps(maps: np.ndarray) -> np.ndarray:
+    """(n_ar, n_pe, n_se, n_tendons) -> (n_tendons,) largest |difference| between grid neighbours, percent."""
+    return np.max([np.nanmax(np.abs(np.diff(maps, axis=a)), axis=(0, 1, 2)) for a in range(3)], axis=0)
+
+
+@pytest.mark.parametrize(("length_m", "mass_kg"), [(0.15, 25.0), (0.30, 75.0), (0.50, 250.0)])
+def test_patient_scaling_makes_no_slack_tendons_or_jumps(length_m: float, mass_kg: float) -> None:
+    pe, se = np.arange(-20.0, 157.0, 4.0), np.arange(0.0, 141.0, 4.0)
+
+    def maps(spec: ModelSpec) -> np.ndarray:
+        ev = StrainEvaluator(spec)
+        return np.stack([ev.slice(ar, pe, se, 0.0)[0] for ar in AR_NEIGHBOURS])
+
+    generic = maps(ModelSpec())
+    scaled = maps(ModelSpec(upper_arm_length_m=length_m, body_mass_kg=mass_kg))
+    assert np.array_equal(np.isnan(scaled), np.isnan(generic))  # the same poses valid
+    assert np.nanmin(scaled) >= SLACKEST_PERCENT
+    assert np.all(_neighbour_steps(scaled) <= _neighbour_steps(generic) + STEP_MARGIN_PERCENT)
 
 
 def test_uniform_scaling_keeps_strain_and_humerus_scaling_changes_it() -> None:
@@ -52,17 +87,17 @@ def test_scaling_refuses_implausible_patients() -> None:
 
 
 def test_wrap_check_finds_a_path_through_the_humeral_head_and_is_history_free() -> None:
-    # measured: at [AR, PE, SE] = [-90, -20, 52] deg the Subscapularis_S path cuts 83 % of the radius deep
+    # measured: at [AR, PE, SE] = [-90, -20, 60] deg the Subscapularis_M path cuts 91 % of the radius deep
     # through the humeral-head sphere (the hybrid wrap fails to engage); at [0, 60, 40] every path wraps
     ev = StrainEvaluator(ModelSpec())
     checks = ev._wrap_check
     assert checks is not None and len(checks.surfaces) == 9
     depths = []
-    for pose in [(-90.0, -20.0, 52.0), (0.0, 60.0, 40.0), (-90.0, -20.0, 52.0)]:
+    for pose in [(-90.0, -20.0, 60.0), (0.0, 60.0, 40.0), (-90.0, -20.0, 60.0)]:
         ev.muscle_strains(pose, 0.0)
         depths.append(checks.depths(ev.state))
     worst = int(np.argmax(depths[0]))
-    assert checks.surfaces[worst].muscle == "Subscapularis_S" and depths[0][worst] > 0.5
+    assert checks.surfaces[worst].muscle == "Subscapularis_M" and depths[0][worst] > 0.5
     assert np.all(depths[1] <= checks.tolerance) and np.array_equal(depths[0], depths[2])
-    strain, codes = ev.slice(-90.0, np.array([-20.0]), np.array([52.0, 0.0]), 0.0)
+    strain, codes = ev.slice(-90.0, np.array([-20.0]), np.array([60.0, 0.0]), 0.0)
     assert codes.tolist() == [[3, 0]] and np.isnan(strain[0, 0]).all() and np.isfinite(strain[0, 1]).all()

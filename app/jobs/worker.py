@@ -1,7 +1,7 @@
 """The strain-map generation worker: `python -m app.jobs.worker JOB_DIR`.
 
 Reads JOB_DIR/request.json (the grid as START:STOP:STEP degrees, activation levels, scaling to the patient),
-runs controller.biomech.generate on the built-in shoulder model into JOB_DIR/maps.npz, and keeps
+runs controller.biomech.generation on the built-in shoulder model into JOB_DIR/maps.npz, and keeps
 JOB_DIR/progress.json ({"done": poses, "total": poses}) up to date (atomically, at most every 0.2 s).
 SIGTERM (cancel) and the death of the server (its parent) stop it: the generator keeps its finished slices in a
 checkpoint beside maps.npz, so running the job again resumes. Exit status: 0 done, 3 bad request, 130 stopped.

@@ -1,39 +1,41 @@
 """Numbers of the built-in shoulder model (written by controller.biomech.derive_builtin; do not edit).
 
-Source: the reduced, subject-scaled Thoracoscapular Shoulder Model of I. Belli, J. M. Prendergast, A. Seth,
-L. Peternel (TU Delft), BATON, arXiv 2411.03873, 2024, CC BY 4.0 (itself from the Thoracoscapular Shoulder
-Model, Seth et al. 2019). Lengths in m, angles in rad, forces in N, masses in kg, inertias in kg m^2.
+Source: the generic Thoracoscapular Shoulder Model, A. Seth, M. Dong, R. Matias, S. Delp, "Muscle contributions
+to upper-extremity movement and work from a musculoskeletal model of the human shoulder", Frontiers in
+Neurorobotics 2019 (parameters from van der Helm and Klein-Breteler); the file as kept in opensim-org/opensim-core
+(OpenSim/Tests/shared/ThoracoscapularShoulderModel.osim), Apache License 2.0. The scapula is fixed at the model's
+default clavicle and scapulothoracic pose. Lengths in m, angles in rad, forces in N, masses in kg, inertias in kg m^2.
 """
 
 from typing import Any
 
 BODIES: Any = {
     "humerus": {
-        "inertia": [0.010210502436341196, 0.0021229483602644233, 0.010210502436341196],
-        "mass": 1.7650184258291826,
-        "mass_center": [0.021950117736946696, -0.11878719323199137, -0.013136206000296318],
+        "inertia": [0.011547622408340414, 0.0024009598165791765, 0.011547622408340414],
+        "mass": 1.880102295169786,
+        "mass_center": [0.018059994846920106, -0.14010038452973017, -0.012749884499947897],
     },
     "scapula": {
-        "inertia": [0.0007831160899009278, 0.0007244674830886594, 0.0007831160899009278],
-        "mass": 0.3559105841832708,
-        "mass_center": [-0.0476721094330585, -0.03376314594331234, -0.041755323033245646],
+        "inertia": [0.0008856693355153217, 0.0008193403795735628, 0.0008856693355153217],
+        "mass": 0.5015988674998522,
+        "mass_center": [-0.054689731740849026, -0.03503135090891695, -0.043714611940415045],
     },
     "thorax": {
-        "inertia": [1.01423127615892, 0.431566181190442, 1.01423127615892],
-        "mass": 20.866630055554726,
-        "mass_center": [-0.06271883570194152, -0.15165074549763785, 0.0],
+        "inertia": [1.147050293051913, 0.488082083684654, 1.147050293051913],
+        "mass": 20.45504587680885,
+        "mass_center": [-0.059099856018640096, -0.1486010070303539, 0.0],
     },
 }
 
 R_THORAX_SCAPULA: Any = [
-    [0.9762735048415656, -0.2164230711745886, -0.007148287048266477],
-    [0.21354467035301936, 0.9677121307725007, -0.13391006578882206],
-    [0.03589871179005949, 0.12920637065990717, 0.9909677069777344],
+    [0.9442954040181687, -0.17032742009298324, 0.281593252608496],
+    [0.19277031076478315, 0.979767701153213, -0.0538038945114339],
+    [-0.2667316952253944, 0.1050895891200313, 0.9580242069075139],
 ]
 
-P_THORAX_SCAPULA: Any = [-0.06931535382557474, 0.010618547458197587, 0.1542981708995693]
+P_THORAX_SCAPULA: Any = [-0.040515594978250566, 0.019376273953977778, 0.14352103240336983]
 
-GH_IN_SCAPULA: Any = [-0.008324524518691428, -0.032770446729409215, 0.00859358429549606]
+GH_IN_SCAPULA: Any = [-0.009549944783472234, -0.03400136411302909, 0.008996821850851211]
 
 GH_IN_HUMERUS: Any = [0.0, 0.0, 0.0]
 
@@ -53,56 +55,56 @@ GH_DEFAULTS: Any = {
     "shoulder_elv": 0.3216330601677064,
 }
 
-ELBOW_IN_HUMERUS: Any = [0.007413945448811709, -0.24622301325984491, -0.01267257156393734]
+ELBOW_IN_HUMERUS: Any = [0.0061000044831427585, -0.29040116109488806, -0.01229988504701285]
 
 WRAPS: Any = {
     "humerus": {
         "hhead": {
             "kind": "WrapSphere",
             "quadrant": "all",
-            "radius": 0.025305156636554332,
-            "translation": [-0.003889281662924578, 0.004154596815631112, -0.00206058719194132],
+            "radius": 0.024539745611113304,
+            "translation": [-0.003200001368211764, 0.004900028324595118, -0.0019999875686123655],
             "xyz_body_rotation": [0.0, 0.0, 0.0],
         },
         "hheadInfra": {
-            "dimensions": [0.0354012, 0.0207213, 0.0311527],
+            "dimensions": [0.0298252, 0.0233659, 0.0302255],
             "kind": "WrapEllipsoid",
             "quadrant": "all",
-            "translation": [0.00012153929234581592, 0.000847876606978227, -0.004945413381854157],
+            "translation": [9.999941776025663e-05, 0.001000005433577506, -0.004799974164664813],
             "xyz_body_rotation": [0.1419, 0.13474, 0.28117],
         },
         "hheadsupraTminor": {
             "kind": "WrapSphere",
             "quadrant": "all",
-            "radius": 0.024204932434965017,
-            "translation": [-0.0009723204157311445, 0.00406980635684815, 0.0023696768161806385],
+            "radius": 0.023472800149760553,
+            "translation": [-0.000800000342052941, 0.0048000244811105324, 0.002299987203902396],
             "xyz_body_rotation": [0.0, 0.0, 0.0],
         },
     },
     "scapula": {
         "Infra": {
             "kind": "WrapCylinder",
-            "length": 0.0950439368981005,
+            "length": 0.10116138098774374,
             "quadrant": "-y",
-            "radius": 0.0182932130222794,
-            "translation": [-0.05066191885882525, -0.044240170549697554, -0.0435886149053119],
+            "radius": 0.019735315920344755,
+            "translation": [-0.05811965916373871, -0.045901911551691904, -0.04563392753754465],
             "xyz_body_rotation": [1.87, -0.543, -2.355],
         },
         "Subscapuralis": {
             "kind": "WrapCylinder",
-            "length": 0.07700250526141769,
+            "length": 0.08567585543801126,
             "quadrant": "-y",
-            "radius": 0.01188946432098297,
-            "translation": [-0.021880056151013273, -0.03758764013807973, -0.02711744227431332],
+            "radius": 0.012555905670436653,
+            "translation": [-0.025100932507589654, -0.03899950003847251, -0.028389876540875353],
             "xyz_body_rotation": [1.0, -1.0, 1.0],
         },
     },
     "thorax": {
         "Thorax": {
-            "dimensions": [0.0764668, 0.173985, 0.0749957],
+            "dimensions": [0.0740668, 0.169952, 0.0704834],
             "kind": "WrapEllipsoid",
             "quadrant": "all",
-            "translation": [-0.023347041831283166, -0.14971164731370248, 0.07456771651248356],
+            "translation": [-0.021999879226828334, -0.14670090464761937, 0.06999836334973929],
             "xyz_body_rotation": [-0.17, -0.0383972, 0.212232],
         }
     },
@@ -117,13 +119,13 @@ MUSCLES: Any = {
         "max_contraction_velocity": 10.0,
         "max_isometric_force": 1037.4,
         "minimum_activation": 0.01,
-        "optimal_fiber_length": 0.06517371635253899,
+        "optimal_fiber_length": 0.0677,
         "pennation_angle_at_optimal": 0.0,
         "points": [
-            ("scapula", [-0.08635718193804982, -0.07792621364144461, -0.07761909528054173]),
-            ("humerus", [-0.02085873338534135, -0.004858302771813058, 0.025558794616301322]),
+            ("scapula", [-0.09906948046256474, -0.08085326348617097, -0.08126122330926289]),
+            ("humerus", [-0.017162031747030893, -0.005729995532124021, 0.024807138325052238]),
         ],
-        "tendon_slack_length": 0.0808654678524856,
+        "tendon_slack_length": 0.084,
         "wraps": ["Infra", "hheadInfra"],
     },
     "Infraspinatus_S": {
@@ -134,13 +136,13 @@ MUSCLES: Any = {
         "max_contraction_velocity": 10.0,
         "max_isometric_force": 967.4,
         "minimum_activation": 0.01,
-        "optimal_fiber_length": 0.0653307832806346,
+        "optimal_fiber_length": 0.0698,
         "pennation_angle_at_optimal": 0.0,
         "points": [
-            ("scapula", [-0.07272407635366109, -0.031103001185745327, -0.08298538884835396]),
-            ("humerus", [-0.017421077546972218, 0.002305435616216995, 0.022876753388699475]),
+            ("scapula", [-0.08342949943231781, -0.032271286292091625, -0.08687931996938164]),
+            ("humerus", [-0.014333616543501905, 0.0027190845035771852, 0.02220397300659951]),
         ],
-        "tendon_slack_length": 0.04679855535862078,
+        "tendon_slack_length": 0.05,
         "wraps": ["Infra", "hheadInfra"],
     },
     "Subscapularis_I": {
@@ -151,13 +153,13 @@ MUSCLES: Any = {
         "max_contraction_velocity": 10.0,
         "max_isometric_force": 854.0,
         "minimum_activation": 0.01,
-        "optimal_fiber_length": 0.0649936323524711,
+        "optimal_fiber_length": 0.0721,
         "pennation_angle_at_optimal": 0.0,
         "points": [
-            ("scapula", [-0.08287040757157818, -0.09411867987723598, -0.08154348569418352]),
-            ("humerus", [0.013349754331972073, -0.002888988990698978, -0.020117407283240327]),
+            ("scapula", [-0.09506943185949271, -0.09765394810659077, -0.0853697582593684]),
+            ("humerus", [0.010983836047368828, -0.0034073409555911483, -0.01952577626248697]),
         ],
-        "tendon_slack_length": 0.053184803173312,
+        "tendon_slack_length": 0.059,
         "wraps": ["Subscapuralis", "hhead"],
     },
     "Subscapularis_M": {
@@ -168,13 +170,13 @@ MUSCLES: Any = {
         "max_contraction_velocity": 10.0,
         "max_isometric_force": 609.0,
         "minimum_activation": 0.01,
-        "optimal_fiber_length": 0.0650057209227544,
+        "optimal_fiber_length": 0.0744,
         "pennation_angle_at_optimal": 0.08726646,
         "points": [
-            ("scapula", [-0.07284611650749145, -0.052924264721496354, -0.07139354163165006]),
-            ("humerus", [0.019921748486987384, 0.0008120967291809926, -0.020023959186845307]),
+            ("scapula", [-0.08356950463355538, -0.05491219604263171, -0.0747435474273436]),
+            ("humerus", [0.01639110456391919, 0.0009578058117038806, -0.019435076372750954]),
         ],
-        "tendon_slack_length": 0.048055304445584576,
+        "tendon_slack_length": 0.055,
         "wraps": ["Subscapuralis", "hhead"],
     },
     "Subscapularis_S": {
@@ -185,13 +187,13 @@ MUSCLES: Any = {
         "max_contraction_velocity": 10.0,
         "max_isometric_force": 540.4,
         "minimum_activation": 0.01,
-        "optimal_fiber_length": 0.06030000722868566,
+        "optimal_fiber_length": 0.0676,
         "pennation_angle_at_optimal": 0.08726646,
         "points": [
-            ("scapula", [-0.0686794913126463, -0.030139119162614716, -0.08622229480997096]),
-            ("humerus", [0.02187731570083156, -0.00019501211986869906, -0.01236348193969802]),
+            ("scapula", [-0.07878952705587502, -0.03127119911289992, -0.09026811157056361]),
+            ("humerus", [0.018000095195681718, -0.00023000183974550295, -0.011999885411722819]),
         ],
-        "tendon_slack_length": 0.05262870453391205,
+        "tendon_slack_length": 0.059,
         "wraps": ["Subscapuralis", "hhead"],
     },
     "Supraspinatus_A": {
@@ -202,13 +204,13 @@ MUSCLES: Any = {
         "max_contraction_velocity": 10.0,
         "max_isometric_force": 543.2,
         "minimum_activation": 0.01,
-        "optimal_fiber_length": 0.052358182439555624,
+        "optimal_fiber_length": 0.0554,
         "pennation_angle_at_optimal": 0.0,
         "points": [
-            ("scapula", [-0.042706469916778345, 0.0013066234740512167, -0.06614364300092368]),
-            ("humerus", [0.021609807718378417, 0.014956528186561896, 0.009942341701081535]),
+            ("scapula", [-0.048993120109923384, 0.0013557026203117424, -0.06924730731477174]),
+            ("humerus", [0.01777999647719139, 0.01764007796761999, 0.009649948268544633]),
         ],
-        "tendon_slack_length": 0.029297899921050984,
+        "tendon_slack_length": 0.031,
         "wraps": ["Thorax", "hheadsupraTminor"],
     },
     "Supraspinatus_P": {
@@ -219,13 +221,13 @@ MUSCLES: Any = {
         "max_contraction_velocity": 10.0,
         "max_isometric_force": 326.2,
         "minimum_activation": 0.01,
-        "optimal_fiber_length": 0.05564829583738462,
+        "optimal_fiber_length": 0.0591,
         "pennation_angle_at_optimal": 0.0,
         "points": [
-            ("scapula", [-0.05276266576393787, -0.0013300916544964022, -0.04723610185911038]),
-            ("humerus", [0.012360302952984787, 0.008112233874555282, 0.02065790200616015]),
+            ("scapula", [-0.06052964869561282, -0.0013800523081562756, -0.04945256586100042]),
+            ("humerus", [0.01016974078738258, 0.009567757721159895, 0.020050375624730808]),
         ],
-        "tendon_slack_length": 0.023539888256084867,
+        "tendon_slack_length": 0.025,
         "wraps": ["hheadsupraTminor"],
     },
     "TeresMinor": {
@@ -236,13 +238,13 @@ MUSCLES: Any = {
         "max_contraction_velocity": 10.0,
         "max_isometric_force": 695.8,
         "minimum_activation": 0.01,
-        "optimal_fiber_length": 0.051508656448446814,
+        "optimal_fiber_length": 0.055,
         "pennation_angle_at_optimal": 0.0,
         "points": [
-            ("scapula", [-0.07354340164355501, -0.06366141507334998, -0.04038980704041129]),
-            ("humerus", [-0.019288407234573337, -0.007936124091663069, 0.011178638380113964]),
+            ("scapula", [-0.08436943435119763, -0.06605265322541651, -0.04228502171361554]),
+            ("humerus", [-0.01587000759797049, -0.00936004973824241, 0.0108498868097777]),
         ],
-        "tendon_slack_length": 0.04776257234310522,
+        "tendon_slack_length": 0.051,
         "wraps": ["hheadsupraTminor"],
     },
 }

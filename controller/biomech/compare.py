@@ -3,7 +3,9 @@
 On the poses both grids share (axis values equal within 1e-9 degrees) and both sets computed (valid):
 per tendon the median, 95th percentile and maximum of |a - b| in percent strain; at a threshold
 (percent, on the max over the shared tendons) the intersection over union of the unsafe grid points
-(`unsafe_iou`) and of the grid points inside the zones' ellipses (`zone_iou`, controller.zones, "mvee").
+(`unsafe_iou`) and of the grid points inside the zones' ellipses (`zone_iou`, controller.zones, "mvee"),
+and the share of b's unsafe grid points that a's zones enclose (`coverage`: with b the reference, how much
+of what it calls unsafe a's zones would keep the patient out of; 1.0 when b has none).
 """
 
 from __future__ import annotations
@@ -32,6 +34,7 @@ class MapComparison(NamedTuple):
     threshold: float  # percent
     unsafe_iou: float
     zone_iou: float
+    coverage: float  # share of b's unsafe grid points inside a's zone ellipses
     worst: list[tuple[str, tuple[float, float, float], float]]  # (tendon, [AR, PE, SE] deg, a - b) largest |diff|
 
 
@@ -65,6 +68,11 @@ def _iou(x: NDArray[np.bool_], y: NDArray[np.bool_]) -> float:
     return float(np.count_nonzero(x & y) / union) if union else 1.0
 
 
+def _covered(inside: NDArray[np.bool_], unsafe: NDArray[np.bool_]) -> float:
+    n = np.count_nonzero(unsafe)
+    return float(np.count_nonzero(inside & unsafe) / n) if n else 1.0
+
+
 def compare_sets(a: StrainMapSet, b: StrainMapSet, threshold: float = 2.4, n_worst: int = 5) -> MapComparison:
     """Compare a with b (see the module docstring); StrainMapError if they share no grid or tendon."""
     tendons = [t for t in a.tendons if t in b.tendons]
@@ -86,11 +94,13 @@ def compare_sets(a: StrainMapSet, b: StrainMapSet, threshold: float = 2.4, n_wor
         i, j, k, t = np.unravel_index(flat, masked.shape)
         pose = (float(sa.ar[i]), float(sa.pe[j]), float(sa.se[k]))
         worst.append((tendons[t], pose, float(diff[i, j, k, t])))
+    unsafe_b, inside_a = unsafe_mask(sb, threshold), _inside_zones(sa, threshold)
     return MapComparison(
         poses=int(np.count_nonzero(both)),
         per_tendon=per_tendon,
         threshold=threshold,
-        unsafe_iou=_iou(unsafe_mask(sa, threshold), unsafe_mask(sb, threshold)),
-        zone_iou=_iou(_inside_zones(sa, threshold), _inside_zones(sb, threshold)),
+        unsafe_iou=_iou(unsafe_mask(sa, threshold), unsafe_b),
+        zone_iou=_iou(inside_a, _inside_zones(sb, threshold)),
+        coverage=_covered(inside_a, unsafe_b),
         worst=worst,
     )

@@ -1,14 +1,19 @@
-"""Developer tool: derive the built-in model's numbers (builtin_params.py) from the BATON reference model.
+"""Developer tool: derive the built-in model's numbers (builtin_params.py) from the generic Thoracoscapular model.
 
-    python -m controller.biomech.derive_builtin ../shared/reference/baton/models/<model>.osim
+    python -m controller.biomech.derive_builtin [../shared/reference/tsm/ThoracoscapularShoulderModel.osim]
     ruff format controller/biomech/builtin_params.py
 
-Not used at run time (the product ships builtin_params.py). It reads, with OpenSim, the reduced
-Thoracoscapular Shoulder Model of I. Belli, J. M. Prendergast, A. Seth, L. Peternel (TU Delft), BATON,
-arXiv 2411.03873, 2024, CC BY 4.0, at its default (locked) scapula and clavicle pose, and writes the
-numbers the built-in model needs: the scapula's fixed pose in the thorax, the glenohumeral joint, the wrap
-surfaces the rotator-cuff paths use, and the rotator-cuff muscles (path points, wraps, Millard properties).
-Lengths in m, angles in rad, forces in N, masses in kg.
+Not used at run time (the product ships builtin_params.py). It reads, with OpenSim, the generic (not
+subject-scaled) Thoracoscapular Shoulder Model of A. Seth, M. Dong, R. Matias, S. Delp (Frontiers in
+Neurorobotics, 2019; the file kept in opensim-org/opensim-core, Apache License 2.0; parameters from van der
+Helm and Klein-Breteler), at its default clavicle and scapulothoracic pose (as assembled by OpenSim with its
+AC constraint), and writes the numbers the built-in model needs: the scapula's fixed pose in the thorax, the
+glenohumeral joint, the wrap surfaces the rotator-cuff paths use, and the rotator-cuff muscles (path points,
+wraps, Millard properties). Lengths in m, angles in rad, forces in N, masses in kg.
+
+Why this model and not the subject-scaled BATON model beside the reference maps: the published maps were
+computed from the generic model (docs/biomech.md has the figures); the anisotropic scaling of the BATON model
+makes slack tendons down to -15 % strain and steps of 5 % between neighbouring poses.
 """
 
 from __future__ import annotations
@@ -23,11 +28,14 @@ import opensim as osim
 from controller.biomech.tendon_groups import DEFAULT_GROUPS
 
 _OUT = Path(__file__).with_name("builtin_params.py")
+_DEFAULT_SOURCE = Path(__file__).resolve().parents[3] / "shared/reference/tsm/ThoracoscapularShoulderModel.osim"
 _HEADER = '''"""Numbers of the built-in shoulder model (written by controller.biomech.derive_builtin; do not edit).
 
-Source: the reduced, subject-scaled Thoracoscapular Shoulder Model of I. Belli, J. M. Prendergast, A. Seth,
-L. Peternel (TU Delft), BATON, arXiv 2411.03873, 2024, CC BY 4.0 (itself from the Thoracoscapular Shoulder
-Model, Seth et al. 2019). Lengths in m, angles in rad, forces in N, masses in kg, inertias in kg m^2.
+Source: the generic Thoracoscapular Shoulder Model, A. Seth, M. Dong, R. Matias, S. Delp, "Muscle contributions
+to upper-extremity movement and work from a musculoskeletal model of the human shoulder", Frontiers in
+Neurorobotics 2019 (parameters from van der Helm and Klein-Breteler); the file as kept in opensim-org/opensim-core
+(OpenSim/Tests/shared/ThoracoscapularShoulderModel.osim), Apache License 2.0. The scapula is fixed at the model's
+default clavicle and scapulothoracic pose. Lengths in m, angles in rad, forces in N, masses in kg, inertias in kg m^2.
 """
 
 from typing import Any
@@ -72,6 +80,9 @@ def derive(model_path: Path) -> dict[str, Any]:
         c: [model.getCoordinateSet().get(c).getRangeMin(), model.getCoordinateSet().get(c).getRangeMax()]
         for c in coords
     }
+    for k in range(2):  # the built-in model's GH joint takes translations only
+        if any(abs(x) > 1e-12 for x in _vec(gh.get_frames(k).get_orientation())):
+            raise SystemExit(f"{model_path}: GlenoHumeral frame {k} has an orientation; the built-in model needs none")
     elbow = model.getJointSet().get("elbow")
     wrap_used: set[str] = set()
     muscles: dict[str, Any] = {}
@@ -128,7 +139,7 @@ def derive(model_path: Path) -> dict[str, Any]:
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    parser.add_argument("model", type=Path)
+    parser.add_argument("model", type=Path, nargs="?", default=_DEFAULT_SOURCE, help="default: %(default)s")
     args = parser.parse_args()
     osim.Logger.setLevelString("error")
     numbers = derive(args.model)

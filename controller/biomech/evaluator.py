@@ -41,6 +41,7 @@ from numpy.typing import NDArray
 
 from controller.biomech.equilibrium import MillardEquilibrium, unsupported
 from controller.biomech.model_builtin import builtin_model
+from controller.biomech.options import DEFAULT_EQUILIBRIUM, EQUILIBRIUM_METHODS, Equilibrium
 from controller.biomech.scaling import scale_model
 from controller.biomech.tendon_groups import TendonGroups
 from controller.biomech.wrap_check import DEFAULT_TOLERANCE, WrapCheck
@@ -48,7 +49,6 @@ from controller.errors import BiomechError
 
 BUILTIN = "built-in"
 VALID, INVALID_EQUILIBRIUM, INVALID_NONFINITE, INVALID_WRAP = 0, 1, 2, 3
-EQUILIBRIUM_METHODS = ("vectorised", "opensim")
 INVALID_REASONS = {
     INVALID_EQUILIBRIUM: "equilibrium or assembly failed",
     INVALID_NONFINITE: "non-finite strain",
@@ -80,7 +80,7 @@ class ModelSpec(NamedTuple):
     body_mass_kg: float | None = None
     scaling: str = "uniform"
     wrap_tolerance: float | None = DEFAULT_TOLERANCE
-    equilibrium: str = "vectorised"
+    equilibrium: Equilibrium = DEFAULT_EQUILIBRIUM
 
 
 def load_model(spec: ModelSpec) -> osim.Model:

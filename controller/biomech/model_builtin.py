@@ -1,15 +1,16 @@
 """The built-in shoulder model: an OpenSim model built in code from the numbers in builtin_params.py.
 
-Thorax (welded to ground), scapula (welded to the thorax at the source model's default, locked
-scapulothoracic and clavicle pose), humerus (the glenohumeral CustomJoint: plane_elv, shoulder_elv,
+Thorax (welded to ground), scapula (welded to the thorax at the source model's default clavicle and
+scapulothoracic pose), humerus (the glenohumeral CustomJoint: plane_elv, shoulder_elv,
 axial_rot, radians in the model, its rotation axes as in the source), and the eight rotator-cuff muscles
 (Millard2012EquilibriumMuscle, elastic tendons) with their path points and wrap surfaces.
-Parameters: the reduced Thoracoscapular Shoulder Model of I. Belli, J. M. Prendergast, A. Seth,
-L. Peternel (TU Delft), BATON, arXiv 2411.03873, 2024, CC BY 4.0 (see builtin_params.py).
+Parameters: the generic Thoracoscapular Shoulder Model of A. Seth, M. Dong, R. Matias, S. Delp (Frontiers
+in Neurorobotics 2019; the file in opensim-org/opensim-core, Apache License 2.0; see builtin_params.py).
 
 What it leaves out, and why it does not change the cuff's strain: the other muscles (a prescribed pose
 fixes every path length, so other muscles do not change these), the clavicle and the scapulothoracic
-joint (locked in the source, so the scapula is a fixed frame here), the forearm and hand (distal to the
+joint (the scapula is a fixed frame here, at the source's default pose: the published maps were computed with
+the scapula there), the forearm and hand (distal to the
 glenohumeral joint), meshes (visual only).
 """
 
@@ -23,8 +24,8 @@ from scipy.spatial.transform import Rotation
 
 from controller.biomech import builtin_params as P
 
-BUILTIN_NAME = "cuffguard-builtin-shoulder-v1"  # OpenSim component names allow no spaces or slashes
-BUILTIN_LABEL = "cuffguard built-in shoulder v1 (rotator cuff; numbers from BATON, Thoracoscapular Shoulder Model)"
+BUILTIN_NAME = "cuffguard-builtin-shoulder-v2"  # OpenSim component names allow no spaces or slashes
+BUILTIN_LABEL = "cuffguard built-in shoulder v2 (rotator cuff; numbers from the generic Thoracoscapular Shoulder Model)"
 # Upper-arm length of the built-in model in m: glenohumeral centre to the elbow joint centre (source model).
 UPPER_ARM_LENGTH_M = float(np.linalg.norm(np.subtract(P.ELBOW_IN_HUMERUS, P.GH_IN_HUMERUS)))
 BODY_MASS_KG = float(sum(b["mass"] for b in P.BODIES.values()))  # mass of the modelled segments, kg

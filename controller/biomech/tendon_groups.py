@@ -2,25 +2,24 @@
 
 A tendon's strain in percent is combined from the tendon strains of its muscles (OpenSim's
 Muscle.getTendonStrain, one per fascicle line of action):
-- "mean" (default): the tendon as a whole. The Thoracoscapular model splits each cuff muscle into
-  fascicle lines (e.g. Supraspinatus_A/_P) that insert on one shared tendon; their mean is that tendon's
-  average strain, and it is the aggregation the reference maps were found to use (README of the reference
-  data: median differences of 0.03..0.09 % with the mean).
-- "max": the most strained line, a conservative choice when a single fascicle's tendon may tear first.
+- "max" (default): the most strained line. A tendon is at risk if any part of it is, so a safety map takes
+  the worst fascicle. It is also how the published (BATON) maps were made: the generic Thoracoscapular
+  model with the maximum over fascicles reproduces them (median |difference| 0.002..0.02 % per tendon),
+  with the mean it does not (zone IoU 0.27 instead of 0.8+; docs/biomech.md has the figures).
+- "mean": the tendon's average strain (the tendon as a whole); less conservative, kept for comparison.
 """
 
 from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
-from typing import NamedTuple
+from typing import NamedTuple, cast
 
 import numpy as np
 from numpy.typing import NDArray
 
+from controller.biomech.options import COMBINE_METHODS, DEFAULT_COMBINE, Combine
 from controller.errors import BiomechError
 from controller.maps import TENDONS
-
-COMBINE_METHODS = ("mean", "max")
 
 # Muscle names of the Thoracoscapular Shoulder Model (and of the built-in model, which takes them from it).
 DEFAULT_GROUPS: dict[str, tuple[str, ...]] = {
@@ -35,10 +34,10 @@ class TendonGroups(NamedTuple):
     """tendons -> muscle names (each non-empty, from TENDONS), and the combine method."""
 
     groups: Mapping[str, tuple[str, ...]]
-    combine: str = "mean"
+    combine: Combine = DEFAULT_COMBINE
 
     @classmethod
-    def create(cls, groups: Mapping[str, Sequence[str]] | None = None, combine: str = "mean") -> TendonGroups:
+    def create(cls, groups: Mapping[str, Sequence[str]] | None = None, combine: str = DEFAULT_COMBINE) -> TendonGroups:
         """Validated groups (None: DEFAULT_GROUPS); BiomechError naming the problem."""
         raw = DEFAULT_GROUPS if groups is None else groups
         if combine not in COMBINE_METHODS:
@@ -52,7 +51,7 @@ class TendonGroups(NamedTuple):
                 if isinstance(raw[t], str) or not raw[t]:
                     raise BiomechError(f"tendon {t!r} needs a non-empty list of muscle names, got {raw[t]!r}")
                 out[t] = tuple(raw[t])
-        return cls(out, combine)
+        return cls(out, cast(Combine, combine))
 
     @property
     def tendons(self) -> tuple[str, ...]:

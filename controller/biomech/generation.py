@@ -25,9 +25,9 @@ from numpy.typing import NDArray
 from tqdm import tqdm
 
 from controller.biomech.checkpoint import Checkpoint
-from controller.biomech.evaluator import INVALID_REASONS, VALID, ModelSpec, StrainEvaluator
+from controller.biomech.evaluator import BUILTIN, INVALID_REASONS, VALID, ModelSpec, StrainEvaluator
 from controller.biomech.grid import check_activations
-from controller.biomech.model_builtin import BUILTIN_LABEL
+from controller.biomech.model_builtin import BUILTIN_LABEL, BUILTIN_NAME
 from controller.errors import BiomechError
 from controller.maps import StrainMapMeta, StrainMapSet, save_levels
 
@@ -48,8 +48,18 @@ class GenerationRequest(NamedTuple):
 
     def key(self) -> str:
         """A digest of everything that changes the result (the checkpoint's identity)."""
+        # the model's identity, not only its name: the built-in model's version, or the file's content (a
+        # checkpoint of an older built-in model or of an edited .osim must not be resumed into new maps)
+        spec = self.spec
+        model = BUILTIN_NAME if spec.model == BUILTIN else hashlib.sha256(Path(spec.model).read_bytes()).hexdigest()
         text = json.dumps(
-            [repr(self.spec), *(a.tolist() for a in (self.ar, self.pe, self.se)), self.activations, self.speed_deg_s],
+            [
+                repr(spec),
+                model,
+                *(a.tolist() for a in (self.ar, self.pe, self.se)),
+                self.activations,
+                self.speed_deg_s,
+            ],
             default=str,
         )
         return hashlib.sha256(f"{text}|{self.load_n}".encode()).hexdigest()[:16]
