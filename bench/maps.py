@@ -13,6 +13,7 @@ The full grid alternates the two paths, N runs each (default 3), and prints both
 from __future__ import annotations
 
 import argparse
+import resource
 import statistics
 import tempfile
 import time
@@ -40,6 +41,12 @@ def _slice_rate(spec: ModelSpec, pe: np.ndarray, se: np.ndarray) -> float:
     t0 = time.perf_counter()
     ev.slice(0.0, pe, se, 0.0)
     return len(pe) * len(se) / (time.perf_counter() - t0)
+
+
+def _children_cpu_s() -> float:
+    """CPU seconds (user + system) of the finished child processes (the workers, once the pool is shut down)."""
+    r = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return r.ru_utime + r.ru_stime
 
 
 def bench_maps(quick: bool = False, workers: int = 2, runs: int = 3) -> None:
@@ -70,22 +77,28 @@ def bench_maps(quick: bool = False, workers: int = 2, runs: int = 3) -> None:
         )
         return
     times: dict[str, list[float]] = {m: [] for m, _ in PATHS}
+    cpu: dict[str, list[float]] = {m: [] for m, _ in PATHS}  # the workers' CPU seconds: steadier than wall time
     maps = {}
     for _ in range(runs):  # alternating, so that a noisy neighbour slows both alike
         for method, _label in PATHS:
             with tempfile.TemporaryDirectory() as d:
                 request = GenerationRequest(ModelSpec(model=BUILTIN, equilibrium=method), ar, pe, se)
-                t0 = time.perf_counter()
+                t0, c0 = time.perf_counter(), _children_cpu_s()
                 maps[method] = generate(request, Path(d) / "maps.npz", workers=workers, progress=False)[0]
                 times[method].append(time.perf_counter() - t0)
+                cpu[method].append(_children_cpu_s() - c0)
     med = {m: statistics.median(t) for m, t in times.items()}
+    med_cpu = {m: statistics.median(t) for m, t in cpu.items()}
     for method, method_label in PATHS:
         runs_text = ", ".join(f"{t:.1f}" for t in times[method])
         print(
             f"  built-in  full grid, {workers} workers, wrap check on, {method_label}: median {med[method]:.1f} s"
-            f" ({n_grid / med[method]:.0f} poses/s; runs {runs_text} s)"
+            f" ({n_grid / med[method]:.0f} poses/s; runs {runs_text} s; workers' CPU median {med_cpu[method]:.1f} s)"
         )
-    print(f"  ratio OpenSim equilibrium / vectorised: {med['opensim'] / med['vectorised']:.1f}")
+    print(
+        f"  ratio OpenSim equilibrium / vectorised: {med['opensim'] / med['vectorised']:.1f} (wall),"
+        f" {med_cpu['opensim'] / med_cpu['vectorised']:.1f} (workers' CPU)"
+    )
     fast, ref = maps["vectorised"], maps["opensim"]
     same = bool(np.array_equal(fast.valid, ref.valid))
     diff = float(np.max(np.abs(fast.strain - ref.strain)[ref.valid]))
