@@ -23,9 +23,13 @@ import numpy as np
 
 from controller.biomech import BUILTIN, DEFAULT_AXES, GenerationRequest, ModelSpec, StrainEvaluator, generate
 from controller.biomech.grid import parse_axis
+from controller.biomech.options import Equilibrium
 
 REFERENCE_MODELS = Path(__file__).resolve().parents[2] / "shared" / "reference" / "baton" / "models"
-PATHS = (("vectorised", "vectorised equilibrium"), ("opensim", "OpenSim equilibrium  "))  # (ModelSpec value, label)
+PATHS: tuple[tuple[Equilibrium, str], ...] = (
+    ("vectorised", "vectorised equilibrium"),
+    ("opensim", "OpenSim equilibrium  "),
+)  # (ModelSpec.equilibrium, label)
 
 
 def _models() -> list[tuple[str, ModelSpec]]:
