@@ -83,6 +83,7 @@ def cmd_maps_generate(args: argparse.Namespace) -> int:
         scaling=args.scaling,
         wrap_tolerance=None if args.wrap_tolerance == "off" else _wrap_tolerance(args.wrap_tolerance),
         equilibrium=args.equilibrium,
+        wrap_floor=not args.no_wrap_floor,
     )
     axes = {name: parse_axis(name, getattr(args, name) or DEFAULT_AXES[name]) for name in ("ar", "pe", "se")}
     request = GenerationRequest(spec, axes["ar"], axes["pe"], axes["se"], parse_activations(args.activation))
@@ -228,6 +229,11 @@ def add_commands(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> No
         help="a tendon's strain from its fascicles' (default %(default)s: the most strained fascicle, conservative)",
     )
     gen.add_argument("--wrap-tolerance", default="0.1", help="wrap check depth, fraction of the radii, or off")
+    gen.add_argument(
+        "--no-wrap-floor",
+        action="store_true",
+        help="take OpenSim's path as it is, even where it is shorter than without one of its closed wrap surfaces",
+    )
     gen.add_argument(
         "--equilibrium",
         choices=EQUILIBRIUM_METHODS,

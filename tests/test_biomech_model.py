@@ -11,6 +11,7 @@ import pytest
 from controller.biomech import UPPER_ARM_LENGTH_M, ModelSpec, StrainEvaluator, builtin_model, scale_model
 from controller.biomech.tendon_groups import DEFAULT_GROUPS
 from controller.errors import BiomechError
+from controller.maps import TENDONS
 
 POSES = [(-60.0, 20.0, 30.0), (0.0, 60.0, 40.0), (30.0, 120.0, 90.0), (80.0, -12.0, 136.0)]
 PE, SE = np.array([20.0, 60.0, 100.0]), np.array([10.0, 50.0, 90.0])
@@ -101,3 +102,28 @@ def test_wrap_check_finds_a_path_through_the_humeral_head_and_is_history_free() 
     assert np.all(depths[1] <= checks.tolerance) and np.array_equal(depths[0], depths[2])
     strain, codes = ev.slice(-90.0, np.array([-20.0]), np.array([60.0, 0.0]), 0.0)
     assert codes.tolist() == [[3, 0]] and np.isnan(strain[0, 0]).all() and np.isfinite(strain[0, 1]).all()
+
+
+def test_wrap_floor_only_lengthens_paths_opensim_made_shorter_than_an_obstacle_allows() -> None:
+    # the infraspinatus path over the scapular cylinder and the humeral-head ellipsoid must not be shorter than
+    # over the cylinder alone (the ellipsoid is a closed obstacle); OpenSim 4.6 makes it shorter at many poses
+    pe, se = np.arange(60.0, 121.0, 4.0), np.arange(0.0, 41.0, 4.0)
+    floored = StrainEvaluator(ModelSpec())
+    raw = StrainEvaluator(ModelSpec(wrap_floor=False))
+    assert floored.describe()["wrap_floor"]["1"] == [
+        "Supraspinatus_A", "Infraspinatus_I", "Infraspinatus_S", "Subscapularis_S", "Subscapularis_M", "Subscapularis_I"
+    ]  # fmt: skip
+    a, codes_a = floored.slice(-30.0, pe, se, 0.0)
+    b, codes_b = raw.slice(-30.0, pe, se, 0.0)
+    assert np.array_equal(codes_a, codes_b)
+    assert np.all(a >= b - 1e-12)  # it never lowers a strain
+    raised = a > b + 1e-6
+    assert raised[..., TENDONS.index("infraspinatus")].sum() > 0.2 * raised[..., 0].size  # measured: most poses
+    assert not raised[..., TENDONS.index("teres_minor")].any()  # one wrap surface: nothing to leave out
+    # where it raised, OpenSim's own path over fewer surfaces is indeed the longer one
+    j, k = np.argwhere(raised[..., TENDONS.index("infraspinatus")])[0]
+    without = StrainEvaluator(ModelSpec(wrap_floor=False), _without_wrap=(1, ["Infraspinatus_I", "Infraspinatus_S"]))
+    pose = (-30.0, float(pe[j]), float(se[k]))
+    names = list(ModelSpec().groups.muscles)
+    idx = [names.index("Infraspinatus_I"), names.index("Infraspinatus_S")]
+    assert np.max(without._pose_values(pose, 0.0, idx) - raw._pose_values(pose, 0.0, idx)) > 0.0

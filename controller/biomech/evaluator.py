@@ -45,6 +45,7 @@ from controller.biomech.options import DEFAULT_EQUILIBRIUM, EQUILIBRIUM_METHODS,
 from controller.biomech.scaling import scale_model
 from controller.biomech.tendon_groups import TendonGroups
 from controller.biomech.wrap_check import DEFAULT_TOLERANCE, WrapCheck
+from controller.biomech.wrap_floor import drop_wrap, variants
 from controller.errors import BiomechError
 
 BUILTIN = "built-in"
@@ -70,7 +71,8 @@ class CoordinateMap(NamedTuple):
 class ModelSpec(NamedTuple):
     """What to build in each process (picklable): model ("built-in" or a .osim path), coordinates, tendon
     groups, other coordinates' values (degrees / m), optional patient scaling (m, kg, mode), the wrap check's
-    tolerance (None: off) and how the muscle equilibrium is solved (EQUILIBRIUM_METHODS)."""
+    tolerance (None: off), how the muscle equilibrium is solved (EQUILIBRIUM_METHODS) and whether slice()
+    applies the wrap floor (controller.biomech.wrap_floor)."""
 
     model: str = BUILTIN
     coordinates: CoordinateMap = CoordinateMap()
@@ -81,6 +83,7 @@ class ModelSpec(NamedTuple):
     scaling: str = "uniform"
     wrap_tolerance: float | None = DEFAULT_TOLERANCE
     equilibrium: Equilibrium = DEFAULT_EQUILIBRIUM
+    wrap_floor: bool = True  # a path is never shorter than without one of its closed wrap surfaces (wrap_floor.py)
 
 
 def load_model(spec: ModelSpec) -> osim.Model:
@@ -104,11 +107,13 @@ def load_model(spec: ModelSpec) -> osim.Model:
 class StrainEvaluator:
     """One model in one process. Constructing it validates the spec (BiomechError listing what exists)."""
 
-    def __init__(self, spec: ModelSpec) -> None:
+    def __init__(self, spec: ModelSpec, _without_wrap: tuple[int, list[str]] | None = None) -> None:
         if spec.equilibrium not in EQUILIBRIUM_METHODS:
             raise BiomechError(f"unknown equilibrium {spec.equilibrium!r}; available: {list(EQUILIBRIUM_METHODS)}")
         self.spec = spec
         model = load_model(spec)
+        if _without_wrap is not None:  # one of the wrap floor's models (see wrap_floor.py)
+            drop_wrap(model, *_without_wrap)
         coords = model.getCoordinateSet()
         available = [coords.get(i).getName() for i in range(coords.getSize())]
         wanted = [*spec.coordinates, *(name for name, _ in spec.other_coordinates)]
@@ -137,6 +142,13 @@ class StrainEvaluator:
         self._not_vectorised = unsupported(self._muscles) if spec.equilibrium == "vectorised" else []
         use = spec.equilibrium == "vectorised" and not self._not_vectorised
         self._equilibrium = MillardEquilibrium(self._muscles) if use else None
+        # the wrap floor: per variant, a model without one closed wrap surface, and the grouped muscles it changes
+        self._floors: list[tuple[int, StrainEvaluator, list[int]]] = []
+        if spec.wrap_floor and _without_wrap is None:
+            names = list(spec.groups.muscles)
+            for k, changed in variants(model, names):
+                floor = StrainEvaluator(spec._replace(wrap_tolerance=None), _without_wrap=(k, changed))
+                self._floors.append((k, floor, [names.index(m) for m in changed]))
 
     def _fresh_state(self) -> osim.State:
         """A new initialised state with the other coordinates set (a locked one is unlocked, set, re-locked)."""
@@ -181,9 +193,23 @@ class StrainEvaluator:
                 self._wrap_check.invalidate()  # assembly may move coordinates the grid does not
         return s
 
+    def _pose_values(
+        self, alpha_deg: tuple[float, float, float], activation: float, only: list[int] | None = None
+    ) -> NDArray[np.float64]:
+        """(n_muscles,) or (len(only),): what slice() collects per pose, of every grouped muscle or of those
+        indices: path lengths in m (vectorised equilibrium) or tendon strains in percent (OpenSim's). Either
+        rises with the path's length, so the wrap floor is their maximum."""
+        if self._equilibrium is not None:
+            s = self._set_pose(alpha_deg)
+            muscles = self._muscles if only is None else [self._muscles[j] for j in only]
+            return np.array([m.getLength(s) for m in muscles])
+        strains = self.muscle_strains(alpha_deg, activation)
+        return strains if only is None else strains[only]
+
     def muscle_strains(self, alpha_deg: tuple[float, float, float], activation: float) -> NDArray[np.float64]:
-        """(n_muscles,) tendon strain in percent at alpha [AR, PE, SE] (degrees). Raises RuntimeError
-        (from OpenSim) when the pose cannot be equilibrated."""
+        """(n_muscles,) tendon strain in percent at alpha [AR, PE, SE] (degrees), OpenSim's own at the model's
+        path (no wrap floor: slice() applies it). Raises RuntimeError (from OpenSim) when the pose cannot be
+        equilibrated."""
         s = self._set_pose(alpha_deg)
         for m in self._muscles:
             m.setActivation(s, activation)
@@ -207,11 +233,7 @@ class StrainEvaluator:
         for i, (pe, se) in enumerate(itertools.product(pe_deg, se_deg)):
             alpha = (ar_deg, float(pe), float(se))
             try:
-                if solver is not None:
-                    s = self._set_pose(alpha)
-                    values[i] = [m.getLength(s) for m in self._muscles]
-                else:
-                    values[i] = self.muscle_strains(alpha, activation)
+                values[i] = self._pose_values(alpha, activation)
             except RuntimeError:
                 codes[i] = INVALID_EQUILIBRIUM
                 self.state = self._fresh_state()  # a failed solve may leave the state unusable
@@ -221,6 +243,11 @@ class StrainEvaluator:
             if check is not None:
                 readings.append(check.read(self.state))
                 read.append(i)
+            for _, floor, changed in self._floors:
+                try:
+                    values[i, changed] = np.fmax(values[i, changed], floor._pose_values(alpha, activation, changed))
+                except RuntimeError:  # a floor that cannot be computed lowers nothing
+                    floor.state = floor._fresh_state()
         per_muscle = values
         if solver is not None:
             ok = codes == VALID
@@ -252,6 +279,9 @@ class StrainEvaluator:
             "wrap_tolerance": self.spec.wrap_tolerance,
             "opensim_version": osim.GetVersion(),
             "equilibrium": self._equilibrium_label(),
+            "wrap_floor": {  # wrap position left out -> the muscles whose path that changes
+                str(k): [self.spec.groups.muscles[j] for j in changed] for k, _, changed in self._floors
+            },
             "strain": "Muscle.getTendonStrain at the muscle equilibrium (see 'equilibrium'), percent",
         }
 
