@@ -89,7 +89,7 @@ def cmd_maps_generate(args: argparse.Namespace) -> int:
     request = GenerationRequest(spec, axes["ar"], axes["pe"], axes["se"], parse_activations(args.activation))
     previous = signal.signal(signal.SIGTERM, _terminate)  # a cancelled job keeps its finished slices too
     try:
-        sets = generate(request, args.out, workers=args.workers, progress=not args.quiet)
+        sets = generate(request, args.out, workers=args.workers, progress=not args.quiet, scheduler=args.scheduler)
     except KeyboardInterrupt:
         ckpt = Checkpoint.path_for(Path(args.out))
         kept = f"finished slices kept in {ckpt}; run the same command again to resume" if ckpt.exists() else ""
@@ -101,6 +101,33 @@ def cmd_maps_generate(args: argparse.Namespace) -> int:
     levels = ", ".join(f"{s.meta.activation:g}" for s in sets)
     print(f"wrote {args.out}: {sets[0].strain.shape[:3]} poses x {len(sets[0].tendons)} tendons, activation {levels};")
     print(f"  {invalid} invalid pose(s) (masked, listed in the metadata, unsafe in zones)")
+    return 0
+
+
+def cmd_maps_cohort(args: argparse.Namespace) -> int:
+    from controller.biomech import DEFAULT_AXES, parse_activations
+    from controller.biomech.cohort import CohortPatient, CohortResult, generate_cohort, read_patients
+    from controller.biomech.grid import parse_axis
+
+    patients = read_patients(args.patients)
+    axes = [parse_axis(name, getattr(args, name) or DEFAULT_AXES[name]) for name in ("ar", "pe", "se")]
+    where = args.scheduler or f"a local cluster of {args.workers} worker(s)"
+    print(f"{len(patients)} patient(s) from {args.patients} -> {args.out}/<id>.npz, on {where}")
+
+    def report(patient: CohortPatient, result: CohortResult) -> None:
+        print(f"  {patient.id}: {'wrote' if result.computed else 'already done:'} {result.path}", flush=True)
+
+    previous = signal.signal(signal.SIGTERM, _terminate)
+    try:
+        generate_cohort(
+            patients, args.out, axes, parse_activations(args.activation), workers=args.workers,
+            scheduler=args.scheduler, progress=not args.quiet, on_patient=report,
+        )  # fmt: skip
+    except KeyboardInterrupt:
+        print("cuffguard: interrupted; finished patients kept; run the same command again to resume", file=sys.stderr)
+        return 130
+    finally:
+        signal.signal(signal.SIGTERM, previous)
     return 0
 
 
@@ -182,6 +209,11 @@ def cmd_maps_validate(args: argparse.Namespace) -> int:
     return run_validation(args.reference, args.generic_model, args.workers, args.out)
 
 
+_SCHEDULER_HELP = (
+    "a Dask scheduler's address (tls://host:8786 or tcp://host:8786) to run on that cluster instead of this machine"
+)
+
+
 def _positive_int(text: str) -> int:
     try:
         value = int(text)
@@ -211,7 +243,10 @@ def add_commands(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> No
     for name, default in (("ar", "-90:98:4"), ("pe", "-20:156:4"), ("se", "0:140:4")):
         gen.add_argument(f"--{name}", help=f"START:STOP:STEP in degrees, STOP inclusive (default {default})")
     gen.add_argument("--activation", default="0", help="muscle activation(s) A[,A...] in 0..1 (default 0)")
-    gen.add_argument("--workers", type=_positive_int, default=1, help="processes (default 1)")
+    gen.add_argument(
+        "--workers", type=_positive_int, default=1, help="processes (default 1; more: a local Dask cluster of them)"
+    )
+    gen.add_argument("--scheduler", help=_SCHEDULER_HELP)
     gen.add_argument("--upper-arm-length", type=finite_float, help="scale to this upper-arm length, m")
     gen.add_argument("--body-mass", type=finite_float, help="patient body mass, kg")
     gen.add_argument("--scaling", choices=("uniform", "humerus"), default="uniform", help="what the length scales")
@@ -245,6 +280,24 @@ def add_commands(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> No
     # numbers; let START:STOP:STEP with a negative START count as one (argparse reads this attribute).
     gen._negative_number_matcher = re.compile(r"^-\d+$|^-\d*\.\d+$|^-[\d.]+:[-\d.]+:[\d.]+$")
     gen.set_defaults(func=cmd_maps_generate)
+
+    coh = maps_sub.add_parser(
+        "cohort",
+        help="maps for many patients: the built-in model scaled to each row of a CSV, one DIR/<id>.npz each",
+        description="PATIENTS.csv needs the columns id,upper_arm_length_m,body_mass_kg (m, kg; more may follow, an"
+        " optional scaling column is used). Patients whose file already holds the same request are skipped, so a"
+        " rerun resumes.",
+    )
+    coh.add_argument("patients", type=Path, help="the CSV of patients")
+    coh.add_argument("--out", type=Path, required=True, help="the folder to write <id>.npz into (must exist)")
+    for name, default in (("ar", "-90:98:4"), ("pe", "-20:156:4"), ("se", "0:140:4")):
+        coh.add_argument(f"--{name}", help=f"START:STOP:STEP in degrees, STOP inclusive (default {default})")
+    coh.add_argument("--activation", default="0", help="muscle activation(s) A[,A...] in 0..1 (default 0)")
+    coh.add_argument("--workers", type=_positive_int, default=2, help="local cluster's processes (default 2)")
+    coh.add_argument("--scheduler", help=_SCHEDULER_HELP)
+    coh.add_argument("--quiet", action="store_true", help="no progress bars")
+    coh._negative_number_matcher = gen._negative_number_matcher
+    coh.set_defaults(func=cmd_maps_cohort)
 
     cmp = maps_sub.add_parser("compare", help="per-tendon differences and zone overlap of two map files")
     cmp.add_argument("a", type=Path, help="a map file (or a BATON strain_maps folder)")

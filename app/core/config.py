@@ -13,6 +13,8 @@
     CUFFGUARD_WEB                where the browser pages are (default web/ beside the code)
     CUFFGUARD_VIEWER_PORT        TCP port of the 3D strain-sphere view (viser; default 8081, 0 = any free,
                                  off = no 3D view; a taken port: viser takes the next free one)
+    CUFFGUARD_MAP_SCHEDULER      a Dask scheduler (tls://host:port or tcp://host:port) for strain-map jobs;
+                                 default none: a job runs on this machine (its workers in a local cluster)
 
 There is no default secret and no default password. A given secret or password that is a known placeholder
 ("changethis", ...) or too short is refused outside development.
@@ -50,6 +52,9 @@ class Settings(BaseModel):
     profiles_dir: Path = Field(default_factory=profiles_dir, description="shipped profiles (the demo patient)")
     web_dir: Path = Field(default_factory=web_dir, description="the browser pages (dashboard, patient view)")
     viewer_port: int | None = Field(default=8081, ge=0, le=65535, description="3D view (viser) port; None: off")
+    map_scheduler: str | None = Field(
+        default=None, pattern=r"^(tcp|tls)://\S+$", description="Dask scheduler for map jobs; None: this machine"
+    )
     max_upload_bytes: int = Field(default=256 * 1024 * 1024, ge=1, description="largest strain-map upload in bytes")
 
     @field_validator("viewer_port", mode="before")
@@ -106,6 +111,7 @@ class Settings(BaseModel):
             "profiles_dir": "CUFFGUARD_PROFILES",
             "web_dir": "CUFFGUARD_WEB",
             "viewer_port": "CUFFGUARD_VIEWER_PORT",
+            "map_scheduler": "CUFFGUARD_MAP_SCHEDULER",
         }
         values: dict[str, object] = {field: env[var] for field, var in keys.items() if env.get(var)}
         values.update({k: v for k, v in overrides.items() if v is not None})

@@ -66,7 +66,8 @@ class JobRunner:
             return
         folder = self._jobs_dir / str(job.id)
         folder.mkdir(mode=0o700, exist_ok=True)
-        (folder / "request.json").write_text(json.dumps(job.request), encoding="utf-8")
+        request = {**job.request, "scheduler": self._settings.map_scheduler}  # where its slices run (settings)
+        (folder / "request.json").write_text(json.dumps(request), encoding="utf-8")
         job.status, job.started_at = "running", job.started_at or utc_now()
         db.commit()
         with open(folder / "stderr.log", "wb") as err:

@@ -1,7 +1,8 @@
 """The strain-map generation worker: `python -m app.jobs.worker JOB_DIR`.
 
 Reads JOB_DIR/request.json (the grid as START:STOP:STEP degrees, activation levels, scaling to the patient),
-runs controller.biomech.generation on the built-in shoulder model into JOB_DIR/maps.npz, and keeps
+runs controller.biomech.generation on the built-in shoulder model into JOB_DIR/maps.npz (on the Dask
+cluster of the server's map_scheduler setting if it has one, else on this machine), and keeps
 JOB_DIR/progress.json ({"done": poses, "total": poses}) up to date (atomically, at most every 0.2 s).
 SIGTERM (cancel) and the death of the server (its parent) stop it: the generator keeps its finished slices in a
 checkpoint beside maps.npz, so running the job again resumes. Exit status: 0 done, 3 bad request, 130 stopped.
@@ -64,7 +65,10 @@ def run(job_dir: Path) -> int:
         return EXIT_BAD_REQUEST
     try:
         workers = int(spec.get("workers", 1))
-        generate(request, job_dir / "maps.npz", workers=workers, progress=False, on_progress=progress)
+        scheduler = spec.get("scheduler")  # the server's CUFFGUARD_MAP_SCHEDULER, or None: this machine
+        generate(
+            request, job_dir / "maps.npz", workers=workers, progress=False, on_progress=progress, scheduler=scheduler
+        )
     except (Stopped, KeyboardInterrupt) as exc:
         print(f"stopped: {exc}", file=sys.stderr)
         return EXIT_STOPPED

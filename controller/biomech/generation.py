@@ -1,30 +1,31 @@
 """Generate strain-map sets from an OpenSim model: parallel over AR slices, resumable, atomic.
 
 generate(request, out, workers) computes every (activation level, AR) slice of the grid with a
-StrainEvaluator per process (spawned: OpenSim objects do not cross processes, each worker builds the
-model from the picklable ModelSpec), shows a tqdm progress bar with an ETA, and writes the file with
-every level at once (StrainMapSet's format, atomically). Finished slices go to a checkpoint beside
-`out` (controller.biomech.checkpoint) at most every CHECKPOINT_S seconds and on Ctrl-C or an error; a
-rerun of the same request resumes from it; it is removed on success. Ctrl-C never leaves a partial `out`.
+StrainEvaluator per process: in this process (one worker, no scheduler), or on a Dask distributed cluster
+(controller.biomech.cluster: a local one of `workers` processes, or the cluster at `scheduler`; OpenSim
+objects do not cross processes, each worker builds the model from the picklable ModelSpec). It shows a tqdm
+progress bar with an ETA, and writes the file with every level at once (StrainMapSet's format, atomically).
+Finished slices go to a checkpoint beside `out` (controller.biomech.checkpoint) at most every CHECKPOINT_S
+seconds and on Ctrl-C or an error; a rerun of the same request resumes from it; it is removed on success.
+Ctrl-C never leaves a partial `out`. The metadata's details carry the request's key (its identity).
 """
 
 from __future__ import annotations
 
 import hashlib
 import json
-import multiprocessing as mp
-import signal
 import time
 from collections.abc import Callable, Iterator
-from concurrent.futures import ProcessPoolExecutor, as_completed
 from pathlib import Path
 from typing import NamedTuple
 
 import numpy as np
+from distributed import Client
 from numpy.typing import NDArray
 from tqdm import tqdm
 
 from controller.biomech.checkpoint import Checkpoint
+from controller.biomech.cluster import SliceResult, SliceTask, open_cluster, run_slices
 from controller.biomech.evaluator import BUILTIN, INVALID_REASONS, VALID, ModelSpec, StrainEvaluator
 from controller.biomech.grid import check_activations
 from controller.biomech.model_builtin import BUILTIN_LABEL, BUILTIN_NAME
@@ -81,39 +82,21 @@ def check_request(request: GenerationRequest) -> None:
         )
 
 
-_worker: StrainEvaluator | None = None
-
-
-def _init_worker(spec: ModelSpec) -> None:
-    global _worker
-    signal.signal(signal.SIGINT, signal.SIG_IGN)  # the parent handles Ctrl-C and stops the pool
-    _worker = StrainEvaluator(spec)
-
-
-def _work(task: tuple[int, int, float, float, FloatArray, FloatArray]) -> tuple[int, int, FloatArray, np.ndarray]:
-    level, i, activation, ar, pe, se = task
-    assert _worker is not None
-    strain, codes = _worker.slice(ar, pe, se, activation)
-    return level, i, strain, codes
-
-
 def _run(
-    tasks: list[tuple[int, int, float, float, FloatArray, FloatArray]], evaluator: StrainEvaluator, workers: int
-) -> Iterator[tuple[int, int, FloatArray, np.ndarray]]:
-    if workers <= 1:
+    tasks: list[SliceTask],
+    evaluator: StrainEvaluator,
+    workers: int,
+    scheduler: str | None,
+    client: Client | None,
+) -> Iterator[SliceResult]:
+    if client is not None:
+        yield from run_slices(client, evaluator.spec, tasks)
+    elif workers > 1 or scheduler is not None:
+        with open_cluster(workers, scheduler) as own:
+            yield from run_slices(own, evaluator.spec, tasks)
+    else:
         for level, i, activation, ar, pe, se in tasks:
             yield (level, i, *evaluator.slice(ar, pe, se, activation))
-        return
-    # concurrent.futures, not multiprocessing.Pool: a worker that dies raises BrokenProcessPool here
-    # instead of hanging the run (Pool silently respawns it and waits for the lost task forever).
-    ctx = mp.get_context("spawn")
-    pool = ProcessPoolExecutor(workers, mp_context=ctx, initializer=_init_worker, initargs=(evaluator.spec,))
-    try:
-        futures = [pool.submit(_work, t) for t in tasks]
-        for future in as_completed(futures):
-            yield future.result()
-    finally:
-        pool.shutdown(wait=True, cancel_futures=True)  # running slices finish (< 1 s each); queued ones are dropped
 
 
 def generate(
@@ -122,10 +105,15 @@ def generate(
     workers: int = 1,
     progress: bool = True,
     on_progress: Callable[[int, int], None] | None = None,
+    scheduler: str | None = None,
+    client: Client | None = None,
 ) -> list[StrainMapSet]:
     """Compute every level of `request` and write them to `out` (see the module docstring).
 
     on_progress(done_poses, total_poses) is called after every finished slice (for a server job's progress).
+    Parallel: `workers` > 1 starts a local Dask cluster of that many processes for this run, `scheduler` (an
+    address) uses that cluster instead, and `client` (an open distributed.Client, e.g. one for a whole cohort)
+    uses that; with none of them the slices run in this process.
     """
     check_request(request)
     out = Path(out)
@@ -147,7 +135,7 @@ def generate(
     bar = tqdm(total=len(tasks) * n_slice, unit="pose", disable=not progress, desc=out.name, smoothing=0.1)
     last = time.monotonic()
     try:
-        for lv, i, strain, codes in _run(tasks, evaluator, workers):
+        for lv, i, strain, codes in _run(tasks, evaluator, workers, scheduler, client):
             ckpt.record(lv, i, strain, codes)
             bar.update(n_slice)
             if on_progress is not None:
@@ -182,7 +170,7 @@ def _level_set(request: GenerationRequest, evaluator: StrainEvaluator, ckpt: Che
         load=request.load_n,
         source="opensim",
         invalid_poses=invalid,
-        details={**evaluator.describe(), "invalid_counts": counts},
+        details={**evaluator.describe(), "invalid_counts": counts, "request_key": request.key()},
     )
     strain = np.where(valid[..., None], ckpt.strain[lv], np.nan)
     return StrainMapSet(request.ar, request.pe, request.se, evaluator.tendons, strain, meta, valid)
