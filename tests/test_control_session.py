@@ -18,14 +18,16 @@ import numpy as np
 import pytest
 
 from controller.backends.mujoco_backend import MujocoBackend
+from controller.control.channel import Opener, new_key
 from controller.control.config import PatientPlacement, SessionConfig
 from controller.control.log_reader import read_log, summarize
 from controller.control.session import make_backend, run_session
-from controller.control.telemetry import send_command
+from controller.control.telemetry import open_telemetry, send_command
 
 REPO = Path(__file__).resolve().parents[1]
 DEMO = REPO / "profiles" / "demo"
 PROFILE = json.loads((DEMO / "patient.json").read_text())
+KEY = new_key()  # the session key of these tests' commands and telemetry
 
 
 def config(tmp_path: Path, **overrides: Any) -> SessionConfig:
@@ -293,17 +295,20 @@ def test_commands_pause_resume_zones_and_stop_and_telemetry(tmp_path: Path, swap
         for at, command in plan.items():
             if t_s >= at and at not in sent:
                 sent.add(at)
-                send_command(port, command)
+                send_command(port, command, KEY)
                 time.sleep(0.01)  # let the datagram arrive before the next tick
                 swaps_sent += command["command"] in ("threshold", "zones")
         while True:
             try:
-                received.append(json.loads(listener.recv(65536)))
+                message = open_telemetry(opener, listener.recv(65536))
             except BlockingIOError:
                 break
+            assert message is not None  # sealed with the session key
+            received.append(message)
 
+    opener = Opener(KEY, "telemetry")
     try:
-        outcome = run_session(cfg, on_tick=on_tick)
+        outcome = run_session(cfg, on_tick=on_tick, key=KEY)
     finally:
         listener.close()
     assert outcome.reason == "operator stop" and not outcome.safe_state
@@ -375,10 +380,10 @@ def test_a_threshold_swap_while_guiding_does_not_jump_the_torque(
             time.sleep(0.01)  # the zone helper starts and builds the field; the simulation waits
         if t_s >= 2.2 and not state["sent"]:  # exp3 is guided from about 1.8 s to 7.5 s on these maps
             state["sent"] = True
-            send_command(port, {"command": "threshold", "threshold": 2.2})
+            send_command(port, {"command": "threshold", "threshold": 2.2}, KEY)
             time.sleep(0.01)
 
-    run_session(cfg, on_tick=on_tick)
+    run_session(cfg, on_tick=on_tick, key=KEY)
     log = read_log(cfg.log_path)
     version = np.array([m["zones_version"] for _, m in log.messages["/safety"]])
     unsafe = np.array([m["unsafe"] for _, m in log.messages["/safety"]])

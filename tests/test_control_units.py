@@ -12,6 +12,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+from controller.control.channel import new_key
 from controller.control.commands import COMMANDS, Command, operator_command, threshold_command, zones_command
 from controller.control.messages import CHANNELS
 from controller.control.modes import ExerciseMode, ModeError
@@ -23,6 +24,7 @@ from controller.maps import StrainMapSet
 
 DEMO = StrainMapSet.load(Path(__file__).resolve().parents[1] / "profiles" / "demo" / "strainmaps.npz")
 PROBE = StrainProbe(DEMO)
+KEY = new_key()  # the session key of these tests' commands and telemetry
 
 
 @settings(max_examples=200, deadline=None)
@@ -47,7 +49,7 @@ def test_telemetry_without_a_listener_never_blocks_and_is_decimated() -> None:
     with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
         s.bind(("127.0.0.1", 0))
         port = s.getsockname()[1]
-    pub = TelemetryPublisher(("127.0.0.1", port), rate_hz=50.0)  # nobody listens on port
+    pub = TelemetryPublisher(("127.0.0.1", port), rate_hz=50.0, key=KEY)  # nobody listens on port
     t0 = time.perf_counter()
     for k in range(5000):
         t = k * 0.002
@@ -59,11 +61,11 @@ def test_telemetry_without_a_listener_never_blocks_and_is_decimated() -> None:
 
 
 def test_commands_arrive_and_garbage_is_rejected() -> None:
-    rx = CommandReceiver(("127.0.0.1", 0))
+    rx = CommandReceiver(("127.0.0.1", 0), key=KEY)
     assert rx.port is not None
-    send_command(rx.port, {"command": "pause"})
-    send_command(rx.port, {"command": "threshold", "threshold": 2.8})
-    send_command(rx.port, {"command": "explode"})
+    send_command(rx.port, {"command": "pause"}, KEY)
+    send_command(rx.port, {"command": "threshold", "threshold": 2.8}, KEY)
+    send_command(rx.port, {"command": "explode"}, KEY)
     with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
         s.sendto(b"\xff not json", ("127.0.0.1", rx.port))
     time.sleep(0.05)
@@ -76,12 +78,12 @@ def test_commands_arrive_and_garbage_is_rejected() -> None:
 
 def test_command_builders_make_what_the_receiver_takes() -> None:
     """The supervisor's commands come from controller.control.commands; the receiver takes exactly those names."""
-    rx = CommandReceiver(("127.0.0.1", 0))
+    rx = CommandReceiver(("127.0.0.1", 0), key=KEY)
     assert rx.port is not None
     sent = [operator_command(c) for c in (Command.PAUSE, Command.RESUME, Command.STOP)]
     sent += [threshold_command({"supraspinatus": 2.0}), zones_command({"format": "cuffguard-zones"})]
     for message in sent:
-        send_command(rx.port, message)
+        send_command(rx.port, message, KEY)
     time.sleep(0.05)
     assert rx.poll() == sent and rx.rejected == 0
     assert [m["command"] for m in sent] == list(COMMANDS)
@@ -110,8 +112,8 @@ def test_commands_through_an_inherited_socket_wait_until_the_receiver_exists() -
     launcher = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
     launcher.bind(("127.0.0.1", 0))
     port = launcher.getsockname()[1]
-    send_command(port, {"command": "stop"})  # before the control process has a receiver: queued, not lost
-    receiver = CommandReceiver(None, fd=launcher.detach())
+    send_command(port, {"command": "stop"}, KEY)  # before the control process has a receiver: queued, not lost
+    receiver = CommandReceiver(None, fd=launcher.detach(), key=KEY)
     try:
         assert receiver.port == port
         time.sleep(0.05)
@@ -119,9 +121,9 @@ def test_commands_through_an_inherited_socket_wait_until_the_receiver_exists() -
     finally:
         receiver.close()
     with pytest.raises(ControllerError, match="not an open socket"):
-        CommandReceiver(None, fd=987)
+        CommandReceiver(None, fd=987, key=KEY)
     with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as tcp, pytest.raises(ControllerError, match="not a UDP"):
-        CommandReceiver(None, fd=tcp.fileno())
+        CommandReceiver(None, fd=tcp.fileno(), key=KEY)
 
 
 SCHEDULING_PROBE = """
