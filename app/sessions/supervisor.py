@@ -7,8 +7,17 @@ so the process never blocks on, or dies with, the server). The process runs in i
 (start_new_session), so a signal to the server's group does not reach it; if the server dies, the session goes
 on to its own end (a deliberate stop of the server stops its sessions: see stop()).
 
+Commands and telemetry are authenticated (controller.control.channel): at launch the server makes a session
+key, hands it to the control process in that process's environment only, and keeps it in DATA/sessions/<id>.key
+(owner-only, in the owner-only sessions folder; deleted when the session ends) so that a restarted server can
+adopt the session. Every command is sealed with it (a CommandSender per session); every telemetry datagram is
+checked with it, and one that is forged, replayed, malformed or oversized is counted (`link_status`, and
+`telemetry_rejected` in every relayed message) and dropped: never relayed, and no sign of life either. A stop
+that the control process has not acknowledged in its telemetry (`command_counter`) within STOP_ACK_S (a flood
+on its command port could crowd it out) is followed by SIGTERM, which ends the session through the same hold.
+
 Telemetry: the server binds a UDP port per session on 127.0.0.1 (its number goes into the config) and a
-thread relays every datagram to the session's WebSocket subscribers (each an asyncio queue that drops its
+thread relays every authenticated datagram to the session's WebSocket subscribers (each an asyncio queue that drops its
 oldest message when full: a slow browser never slows the relay, and UDP never blocks the control process).
 No datagram for UNRESPONSIVE_S (3 s) while running or paused (both send telemetry) marks the session
 `unresponsive` (it is not killed).
@@ -22,6 +31,8 @@ from __future__ import annotations
 import asyncio
 import contextlib
 import json
+import os
+import signal
 import socket
 import subprocess
 import sys
@@ -39,14 +50,16 @@ from app.models.threshold import ThresholdBase
 from app.sessions import outcome
 from app.store import sessions as store
 from app.store.tables import SessionRecord, StrainMapFile, utc_now
+from controller.control.channel import KEY_ENV, ChannelError, Opener, new_key
 from controller.control.commands import Command, operator_command, threshold_command
-from controller.control.telemetry import send_command
+from controller.control.telemetry import CommandSender, open_telemetry
 from controller.maps import TENDONS
 
 POLL_S = 0.2
 UNRESPONSIVE_S = 3.0
 STARTUP_GRACE_S = 20.0  # before the first datagram (the process loads its maps and model: ~2 s)
 QUEUE_SIZE = 256
+STOP_ACK_S = 1.0  # telemetry this long after a stop, and the stop not acknowledged in it: SIGTERM (the same hold)
 REPO = Path(__file__).resolve().parents[2]
 
 
@@ -72,6 +85,33 @@ class Watched:
     last_rx: float = field(default_factory=time.monotonic)
     seen: bool = False  # a datagram came
     unresponsive: bool = False
+    key: bytes | None = None  # the session key (None: adopted without one; no commands, no telemetry)
+    sender: CommandSender | None = None
+    opener: Opener | None = None
+    acked_counter: int = 0  # the last command counter the control process said it took
+    commands_rejected: int = 0  # as the control process last said
+    stop_counter: int = 0  # of the last stop sent, and when
+    stop_sent_at: float = 0.0
+    signalled: bool = False
+
+    def __post_init__(self) -> None:
+        if self.key is not None:
+            self.sender = CommandSender(self.command_port, self.key)
+            self.opener = Opener(self.key, "telemetry")
+
+    def send(self, command: dict[str, object]) -> int:
+        if self.sender is None:
+            raise Conflict(f"session {self.session_id} has no session key on this server: it cannot be commanded")
+        counter = self.sender.send(command)
+        if command.get("command") == Command.STOP and not self.stop_counter:
+            self.stop_counter, self.stop_sent_at = counter, time.monotonic()
+        return counter
+
+    def close(self) -> None:
+        if self.sock is not None:
+            self.sock.close()
+        if self.sender is not None:
+            self.sender.close()
 
 
 def _bind_udp(port: int = 0) -> socket.socket | None:
@@ -116,7 +156,8 @@ class SessionSupervisor:
                 path = self._dir / f"{row.id}.json"
                 if row.pid and row.command_port and pid_runs(row.pid, path):
                     sock = _bind_udp(row.telemetry_port or 0) if row.telemetry_port else None
-                    self._adopt(Watched(row.id, row.pid, row.command_port, path, sock=sock))
+                    key = self._read_key(row.id)
+                    self._adopt(Watched(row.id, row.pid, row.command_port, path, sock=sock, key=key))
                 else:
                     self._record_end(db, row, None)
         self._thread.start()
@@ -129,8 +170,8 @@ class SessionSupervisor:
         self._stopping.set()
         self._thread.join(5.0)
         for w in list(self._watched.values()):
-            with contextlib.suppress(OSError):
-                send_command(w.command_port, operator_command(Command.STOP))
+            with contextlib.suppress(OSError, Conflict):
+                w.send(operator_command(Command.STOP))
         deadline = time.monotonic() + timeout_s
         while self._watched and time.monotonic() < deadline:
             for w in list(self._watched.values()):
@@ -139,8 +180,7 @@ class SessionSupervisor:
             time.sleep(POLL_S)
         with self._lock:
             for w in self._watched.values():
-                if w.sock is not None:
-                    w.sock.close()
+                w.close()
 
     # sessions ---------------------------------------------------------------------------------------------------
     def launch(self, db: Session, row: SessionRecord) -> None:
@@ -162,12 +202,14 @@ class SessionSupervisor:
                       "command_fd": command_sock.fileno()}  # fmt: skip
             path = self._dir / f"{row.id}.json"
             path.write_text(json.dumps(config), encoding="utf-8")
+            key = new_key()  # in the child's environment only, and kept owner-only for a restarted server
+            self._write_key(row.id, key)
             try:
                 with open(self._dir / f"{row.id}.out", "wb") as out, open(self._dir / f"{row.id}.err", "wb") as err:
                     proc = subprocess.Popen(
                         [sys.executable, "-m", "controller.control", "--config", str(path)],
                         stdin=subprocess.DEVNULL, stdout=out, stderr=err, cwd=REPO, start_new_session=True,
-                        pass_fds=(command_sock.fileno(),),
+                        pass_fds=(command_sock.fileno(),), env={**os.environ, KEY_ENV: key.hex()},
                     )  # fmt: skip
             except BaseException:
                 sock.close()
@@ -177,7 +219,44 @@ class SessionSupervisor:
             row.status, row.pid, row.started_at = "running", proc.pid, utc_now()
             row.telemetry_port, row.command_port, row.config = telemetry_port, command_port, config
             db.commit()
-            self._adopt(Watched(row.id, proc.pid, command_port, path, proc=proc, sock=sock))
+            self._adopt(Watched(row.id, proc.pid, command_port, path, proc=proc, sock=sock, key=key))
+
+    def _key_path(self, session_id: int) -> Path:
+        return self._dir / f"{int(session_id)}.key"
+
+    def _write_key(self, session_id: int, key: bytes) -> None:
+        path = self._key_path(session_id)
+        path.unlink(missing_ok=True)  # a stale one from an earlier start
+        fd = os.open(path, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o600)
+        with os.fdopen(fd, "w") as f:
+            f.write(key.hex())
+
+    def _read_key(self, session_id: int) -> bytes | None:
+        from controller.control.channel import parse_key
+
+        path = self._key_path(session_id)
+        try:
+            if path.stat().st_mode & 0o077:
+                print(f"cuffguard: {path} is readable by others: session {session_id} not commanded", file=sys.stderr)
+                return None
+            return parse_key(path.read_text(encoding="ascii"))
+        except (OSError, ValueError, ChannelError):
+            return None
+
+    def link_status(self, session_id: int) -> dict[str, object] | None:
+        """The authenticated link to a session's control process: datagrams refused each way (by reason, for
+        telemetry), the telemetry taken; None when this server does not watch the session."""
+        w = self._watched.get(session_id)
+        if w is None:
+            return None
+        opener = w.opener
+        return {
+            "authenticated": w.key is not None,
+            "telemetry_accepted": 0 if opener is None else opener.accepted,
+            "telemetry_rejected": {} if opener is None else dict(opener.rejected),
+            "commands_rejected": w.commands_rejected,
+            "command_counter": w.acked_counter,
+        }
 
     def command(self, db: Session, row: SessionRecord, command: Command) -> None:
         """pause | resume | stop, sent to the control process; the status follows (Conflict if it cannot)."""
@@ -191,7 +270,7 @@ class SessionSupervisor:
         watched = self._watched.get(row.id)
         if watched is None:
             raise Conflict(f"session {row.id} has no control process this server watches")
-        send_command(watched.command_port, operator_command(command))
+        watched.send(operator_command(command))
         row.status = {Command.PAUSE: "paused", Command.RESUME: "running", Command.STOP: "stopping"}[command]
         db.commit()
 
@@ -203,7 +282,7 @@ class SessionSupervisor:
             raise Conflict(f"session {row.id} is {row.status}; a threshold change needs it running or paused")
         maps = db.get(StrainMapFile, row.map_id) if row.map_id is not None else None
         tendons = tuple(maps.tendons) if maps is not None else TENDONS
-        send_command(watched.command_port, threshold_command(threshold.for_zones(tendons)))
+        watched.send(threshold_command(threshold.for_zones(tendons)))
         row.request = {**row.request, "threshold": threshold.model_dump(mode="json")}
         db.commit()
 
@@ -244,8 +323,21 @@ class SessionSupervisor:
                 continue
             except OSError:  # closed: the session ended
                 return
+            if w.opener is None:
+                continue  # no key: nothing this server can trust
+            decoded = open_telemetry(w.opener, data)
+            if decoded is None:  # forged, replayed, malformed: counted, dropped, and no sign of life
+                continue
             w.last_rx, w.seen = time.monotonic(), True
-            message = data.decode("utf-8", "replace")
+            counter, rejected = decoded.get("command_counter"), decoded.get("commands_rejected")
+            if isinstance(counter, int) and counter > w.acked_counter:
+                w.acked_counter = counter
+                if w.sender is not None:
+                    w.sender.sealer.advance_past(counter)  # a restarted server goes on above the last one taken
+            if isinstance(rejected, int):
+                w.commands_rejected = rejected
+            decoded["telemetry_rejected"] = w.opener.rejected_total
+            message = json.dumps(decoded)
             with self._lock:
                 subscribers = list(self._subscribers.get(w.session_id, ()))
                 listeners = list(self._listeners)
@@ -278,9 +370,17 @@ class SessionSupervisor:
                 self._record_end(db, row, exit_code)
                 with self._lock:
                     self._watched.pop(w.session_id, None)
-                    if w.sock is not None:
-                        w.sock.close()
+                    w.close()
+                self._key_path(w.session_id).unlink(missing_ok=True)
                 return
+            if (w.stop_counter and w.acked_counter < w.stop_counter and not w.signalled
+                    and w.last_rx - w.stop_sent_at > STOP_ACK_S):  # fmt: skip
+                # the process is alive (its telemetry came STOP_ACK_S after the stop), and never took the stop
+                # (a flood crowded it out, or it was lost): the same hold, by signal
+                w.signalled = True
+                print(f"cuffguard: session {w.session_id} did not acknowledge its stop: SIGTERM", file=sys.stderr)
+                with contextlib.suppress(ProcessLookupError):
+                    os.kill(w.pid, signal.SIGTERM)
             if row.status not in ("running", "paused"):  # stopping: the hold ends the process soon anyway
                 w.last_rx = time.monotonic()
             silent = time.monotonic() - w.last_rx > (UNRESPONSIVE_S if w.seen else STARTUP_GRACE_S)

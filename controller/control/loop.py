@@ -1,7 +1,9 @@
 """The session loop: one control process per session and robot, around a backend.
 
 States (LoopState): running (the control law), paused (hold), holding (the safe state, or the end of a
-session), stopped. Every tick: read the state, poll commands (controller.control.commands), compute the command
+session), stopped. Every tick: read the state, poll commands (controller.control.commands; authenticated with the
+session key, controller.control.channel: refused datagrams are counted, in the telemetry's commands_rejected and
+a warning event at most once a second, and never applied), compute the command
 in the current state, send it, log the tick, publish telemetry when due, take a finished zone swap
 (controller.control.zone_swap), advance the backend, check the deadline (controller.control.safe_state).
 
@@ -68,16 +70,21 @@ def run_loop(
     maps: Any,
     stop_flag: threading.Event | None = None,
     on_tick: Callable[[float, TickResult | None], None] | None = None,
+    key: bytes | None = None,
 ) -> SessionOutcome:
-    """Run the session to its end. See the module docstring for the states and the safe state."""
+    """Run the session to its end. See the module docstring for the states and the safe state. `key`: the
+    session key that authenticates commands and telemetry (needed when the config has a port for either)."""
     dt = config.dt
     hold = Hold(controller)
     deadline = DeadlineMonitor(dt, config.max_consecutive_misses, config.max_miss_fraction)
     telemetry = TelemetryPublisher(("127.0.0.1", config.telemetry_port) if config.telemetry_port else None,
-                                   config.telemetry_rate_hz)  # fmt: skip
+                                   config.telemetry_rate_hz, key=key)  # fmt: skip
     commands = CommandReceiver(
-        ("127.0.0.1", config.command_port) if config.command_port is not None else None, fd=config.command_fd
+        ("127.0.0.1", config.command_port) if config.command_port is not None else None,
+        fd=config.command_fd,
+        key=key,
     )
+    rejected_logged, rejected_logged_s = 0, -math.inf
     swapper = ZoneSwapper(maps, config.zone_method, config.rom())
     state: LoopState = LoopState.RUNNING
     reason, safe, hold_until, zones_version = "", False, math.inf, 1
@@ -90,6 +97,11 @@ def run_loop(
 
     def event(kind: str, why: str, detail: str = "") -> None:
         log.write("/events", t_s, {"kind": kind, "state": state.value, "reason": why, "detail": detail})
+
+    def publish(message: dict[str, Any]) -> None:
+        message["commands_rejected"] = commands.rejected  # refused command datagrams, so far
+        message["command_counter"] = commands.last_counter  # of the last command taken (the server goes on above)
+        telemetry.publish(t_s, message)
 
     def enter_hold(why: str, is_safe_state: bool, q: np.ndarray) -> None:
         nonlocal state, reason, safe, hold_until
@@ -123,7 +135,7 @@ def run_loop(
                 event("safe_state", reason)
                 _try_zero(backend)
                 break
-            for cmd in commands.poll():
+            for cmd in commands.poll():  # authenticated and checked (controller.control.channel, .commands)
                 name = Command(cmd["command"])  # the receiver passes only known commands
                 event("command", name.value, str(cmd.get("threshold", "")) if name == Command.THRESHOLD else "")
                 if name == Command.PAUSE and state == LoopState.RUNNING:
@@ -136,6 +148,11 @@ def run_loop(
                     enter_hold("operator stop", False, q)
                 elif name in ZONE_COMMANDS:
                     swapper.request(cmd)
+            if commands.rejected != rejected_logged and t_s - rejected_logged_s >= 1.0:
+                assert commands.opener is not None
+                counts = ", ".join(f"{k} {v}" for k, v in sorted(commands.opener.rejected.items()))
+                event("warning", "command datagrams rejected", f"{commands.rejected} so far: {counts}")
+                rejected_logged, rejected_logged_s = commands.rejected, t_s
             swapped = swapper.take()
             if swapped is not None:
                 label, field, error, zones_json = swapped
@@ -180,12 +197,12 @@ def run_loop(
             if result is not None:
                 log.write_tick(t_s, pack_tick(result, q, dq, tau_measured, zones_version))
                 if telemetry.due(t_s):
-                    telemetry.publish(t_s, telemetry_message(controller, t_s, state.value, result, zones_version, q))
+                    publish(telemetry_message(controller, t_s, state.value, result, zones_version, q))
             else:
                 log.write("/joint_state", t_s, {"q": q.tolist(), "dq": dq.tolist(), "tau_cmd": tau.tolist(),
                                                "tau_measured": tau_measured.tolist()})  # fmt: skip
                 if telemetry.due(t_s):  # paused or holding: the screens still see where the arm is
-                    telemetry.publish(t_s, _hold_telemetry(controller, q, t_s, state.value, zones_version))
+                    publish(_hold_telemetry(controller, q, t_s, state.value, zones_version))
             if truth is not None and ticks % truth_every == 0:  # simulation ground truth, at about 50 Hz
                 tr = truth()
                 log.write("/patient/truth", t_s, {"alpha": list(map(float, tr["alpha_deg"])),

@@ -19,6 +19,7 @@ from typing import Any
 import numpy as np
 
 from controller.backends import Backend
+from controller.control.channel import KEY_ENV, ChannelError, take_key_from_environment
 from controller.control.config import SessionConfig
 from controller.control.guard import CommandGuard
 from controller.control.law import SafetyController, TickResult
@@ -88,10 +89,18 @@ def run_session(
     backend: Backend | None = None,
     on_tick: Callable[[float, TickResult | None], None] | None = None,
     handle_signals: bool = False,
+    key: bytes | None = None,
 ) -> SessionOutcome:
     """Run one session to its end and close its log. Raises before the loop starts on bad inputs (a missing
-    maps file, a log that exists, zones with no safe pose); never leaves a log open."""
+    maps file, a log that exists, zones with no safe pose, a command or telemetry port without a session key);
+    never leaves a log open. `key`: the session key of its commands and telemetry (controller.control.channel);
+    None: taken from the environment (KEY_ENV, removed from it), if there."""
     from controller.robot.model import RobotModel
+
+    if key is None:
+        key = take_key_from_environment()
+    if key is None and (config.command_port is not None or config.command_fd is not None or config.telemetry_port):
+        raise ChannelError(f"commands and telemetry need the session key: set {KEY_ENV} (docs/security.md)")
 
     maps = StrainMapSet.load(config.maps_path)
     maps_hash = hashlib.sha256(config.maps_path.read_bytes()).hexdigest()
@@ -137,7 +146,7 @@ def run_session(
         scheduling = enter_realtime(config.realtime_priority) if config.realtime else "normal (simulated)"
         log.write("/events", 0.0, {"kind": "scheduling", "state": "running", "reason": scheduling, "detail": ""})
         try:
-            outcome = run_loop(config, backend, controller, log, maps, stop_flag=stop_flag, on_tick=on_tick)
+            outcome = run_loop(config, backend, controller, log, maps, stop_flag=stop_flag, on_tick=on_tick, key=key)
         finally:
             leave_realtime()
             if gc_was_enabled:
