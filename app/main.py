@@ -22,7 +22,7 @@ from fastapi import FastAPI
 from app.api import errors
 from app.api.context import AppContext
 from app.api.router import api_router
-from app.api.routes import viewer, web
+from app.api.routes import viewer, viewer_proxy, web
 from app.core.config import Settings
 from app.core.security import load_or_create_secret
 from app.jobs.runner import JobRunner
@@ -34,6 +34,7 @@ from app.store.maps import sweep_orphans
 from app.store.migrate import upgrade
 from app.viewer3d import StrainSphereViewer
 
+VIEWER_HOST = "127.0.0.1"  # viser: loopback only; the network reaches it through the authenticated proxy
 DESCRIPTION = """cuffguard's session server: patients, thresholds, strain maps, zone previews and sessions.
 
 Log in at `POST /api/auth/token` (username + password, form or JSON) and send
@@ -95,12 +96,13 @@ def start(settings: Settings) -> AppContext:
 
 
 def start_viewer(context: AppContext) -> StrainSphereViewer | None:
-    """The 3D strain-sphere view on Settings.viewer_port (viser takes the next free port if that one is taken; the
-    real one is printed and in GET /api/viewer), or None (off, or it cannot start: said, not fatal)."""
+    """The 3D strain-sphere view on Settings.viewer_port of 127.0.0.1 only (viser takes the next free port if that
+    one is taken; the real one is printed and in GET /api/viewer), or None (off, or it cannot start: said, not
+    fatal). Browsers reach it only through the API, authenticated (app/api/routes/viewer_proxy.py)."""
     s = context.settings
     if s.viewer_port is None:
         return None
-    view3d = StrainSphereViewer(s.host, s.viewer_port, context.sessions, context.supervisor)
+    view3d = StrainSphereViewer(VIEWER_HOST, s.viewer_port, context.sessions, context.supervisor)
     try:
         view3d.start()
     except OSError as exc:
@@ -108,7 +110,8 @@ def start_viewer(context: AppContext) -> StrainSphereViewer | None:
               flush=True)  # fmt: skip
         view3d.stop()
         return None
-    print(f"cuffguard: 3D strain-sphere view on http://{s.host}:{view3d.port}", flush=True)
+    print(f"cuffguard: 3D strain-sphere view on {VIEWER_HOST}:{view3d.port}, served at /api/sessions/ID/viewer/",
+          flush=True)  # fmt: skip
     return view3d
 
 
@@ -141,6 +144,7 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     app.include_router(api_router)
     app.include_router(web.router)
     app.include_router(viewer.router)
+    app.include_router(viewer_proxy.router)
     app.mount(web.DOCS_ASSETS, web.swagger_assets, name="docs-assets")
     app.mount("/web", web.WebFiles(), name="web")
     return app

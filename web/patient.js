@@ -332,7 +332,7 @@ function connect() {
   };
 }
 
-// ---- the 3D strain-sphere view (viser, on its own port of the same host), shown on request ------------------
+// ---- the 3D strain-sphere view (viser, through the API: /api/sessions/ID/viewer/), shown on request ----------
 async function offer3d() {
   const status = await api("/api/viewer");
   if (!status.available) return;
@@ -342,7 +342,9 @@ async function offer3d() {
     panel.hidden = !on;
     button.textContent = on ? "Hide the 3D view" : "Show the 3D view";
     const frame = document.getElementById("frame3d");
-    if (on && !frame.src) frame.src = `${location.protocol}//${location.hostname}:${status.port}/`;
+    // an iframe sends no Authorization header: the token goes once in the query, the server keeps it in a
+    // cookie for this path (for the page's WebSocket)
+    if (on && !frame.src) frame.src = `/api/sessions/${sessionId}/viewer/?token=${encodeURIComponent(token())}`;
     localStorage.setItem("cuffguard.show3d", on ? "1" : "");
   };
   button.hidden = false;

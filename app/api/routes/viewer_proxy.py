@@ -1,0 +1,151 @@
+"""The 3D view through the API: /api/sessions/{id}/viewer/ (viser's page) and its WebSocket, with the session's
+access rules, and only while the 3D view shows that session.
+
+viser serves its page and its WebSocket on one port, bound to 127.0.0.1 only (app.main.start_viewer); this
+proxy is the only way to it from the network. Every request names a session and is authenticated like the
+rest of the API: the bearer token in the Authorization header or, because an iframe cannot send headers,
+`?token=` on the page, which then sets an HttpOnly, SameSite=Strict cookie scoped to this session's viewer path,
+so the WebSocket that viser's client opens at the page's own URL (without the query) carries it. The user must
+be allowed to read the session (a patient account: only its own); a WebSocket from another origin is refused.
+viser has one scene, that of the session whose telemetry came last (app.viewer3d); so a viewer is let in only
+while the scene shows this session (or none yet), and is disconnected the moment it starts to show another.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import contextlib
+from typing import Any
+
+import httpx
+from fastapi import APIRouter, Request, WebSocket
+from fastapi.concurrency import run_in_threadpool
+from fastapi.responses import RedirectResponse, Response
+from websockets.asyncio.client import connect as ws_connect
+from websockets.exceptions import ConnectionClosed
+
+from app.api.context import AppContext
+from app.api.deps import MAX_ID, user_from_token
+from app.api.routes.sessions import readable
+from app.core.errors import Conflict, NotFound, ServiceError
+
+router = APIRouter(prefix="/api/sessions", tags=["viewer"])
+COOKIE = "cuffguard_viewer"
+UPSTREAM = "127.0.0.1"
+# what is passed on from viser's HTTP answers (its page and files)
+PASSED_HEADERS = ("content-type", "content-length", "content-encoding", "cache-control", "last-modified", "etag")
+
+
+def _token(headers: Any, query: Any, cookies: Any) -> tuple[str | None, bool]:
+    """(the bearer token of a request, whether it came in the query)."""
+    header = headers.get("authorization", "")
+    if header.startswith("Bearer "):
+        return header.removeprefix("Bearer ").strip(), False
+    if query.get("token"):
+        return str(query.get("token")), True
+    return cookies.get(COOKIE), False
+
+
+def _authorize(context: AppContext, viewer: Any, token: str | None, session_id: int) -> int:
+    """The viewer's port, if the token's user may read session_id and the 3D view shows it (or nothing yet)."""
+    if not 1 <= session_id <= MAX_ID:
+        raise NotFound(f"no session {session_id}", field="session_id")
+    with context.sessions() as db:
+        readable(db, session_id, user_from_token(context, db, token))
+    if viewer is None or viewer.port is None:
+        raise Conflict("the server runs without the 3D view")
+    shown = viewer.status()["session_id"]
+    if shown not in (None, session_id):
+        raise Conflict(f"the 3D view shows another session now, not session {session_id}")
+    return int(viewer.port)
+
+
+def _viewer_path(session_id: int) -> str:
+    return f"/api/sessions/{session_id}/viewer"
+
+
+@router.get("/{session_id}/viewer", include_in_schema=False)
+def viewer_root(session_id: int, request: Request) -> RedirectResponse:
+    """To the page with a trailing slash (its files are relative to it), the query kept."""
+    query = f"?{request.url.query}" if request.url.query else ""
+    return RedirectResponse(f"{_viewer_path(session_id)}/{query}", status_code=307)
+
+
+@router.get(
+    "/{session_id}/viewer/{path:path}",
+    responses={200: {"description": "viser's page or one of its files"}, 401: {}, 403: {}, 409: {}},
+)
+async def viewer_page(session_id: int, path: str, request: Request) -> Response:
+    """The 3D strain-sphere view of the session (viser's web client), for a user who may read the session, while
+    the view shows it (409 otherwise). The bearer token as a header, or ?token= (then kept in a cookie for this
+    path, so that the page's WebSocket is authenticated too)."""
+    context: AppContext = request.app.state.context
+    token, in_query = _token(request.headers, request.query_params, request.cookies)
+    viewer = getattr(request.app.state, "viewer", None)
+    port = await run_in_threadpool(_authorize, context, viewer, token, session_id)
+    async with httpx.AsyncClient(timeout=10.0) as client:
+        upstream = await client.get(f"http://{UPSTREAM}:{port}/{path}", headers={"accept-encoding": "identity"})
+    headers = {k: v for k, v in upstream.headers.items() if k.lower() in PASSED_HEADERS}
+    response = Response(upstream.content, status_code=upstream.status_code, headers=headers)
+    if in_query and token:
+        response.set_cookie(COOKIE, token, path=_viewer_path(session_id), httponly=True, samesite="strict",
+                            secure=request.url.scheme == "https")  # fmt: skip
+    return response
+
+
+@router.websocket("/{session_id}/viewer")
+@router.websocket("/{session_id}/viewer/")
+async def viewer_socket(websocket: WebSocket, session_id: int) -> None:
+    """viser's WebSocket, relayed both ways once authorized (as the page); closed (1008) when refused or when
+    the view starts to show another session."""
+    context: AppContext = websocket.app.state.context
+    viewer = getattr(websocket.app.state, "viewer", None)
+    token, _ = _token(websocket.headers, websocket.query_params, websocket.cookies)
+    origin, host = websocket.headers.get("origin"), websocket.headers.get("host", "")
+    try:
+        if origin is not None and origin.split("://", 1)[-1] != host:
+            raise Conflict("a WebSocket from another origin")
+        port = await run_in_threadpool(_authorize, context, viewer, token, session_id)
+    except ServiceError as exc:
+        await websocket.close(code=1008, reason=exc.message[:120])
+        return
+    protocols = [p.strip() for p in websocket.headers.get("sec-websocket-protocol", "").split(",") if p.strip()]
+    try:
+        upstream = await ws_connect(f"ws://{UPSTREAM}:{port}/", subprotocols=protocols or None,  # type: ignore[arg-type]
+                                    max_size=50 * 1024 * 1024, compression=None, open_timeout=10)  # fmt: skip
+    except (OSError, TimeoutError) as exc:
+        await websocket.close(code=1011, reason=f"the 3D view is not reachable: {exc}"[:120])
+        return
+    await websocket.accept(subprotocol=upstream.subprotocol)
+    assert viewer is not None  # _authorize found it
+
+    async def to_browser() -> None:
+        async for message in upstream:
+            if viewer.status()["session_id"] not in (None, session_id):
+                await websocket.close(code=1008, reason="the 3D view shows another session now")
+                return
+            if isinstance(message, bytes):
+                await websocket.send_bytes(message)
+            else:
+                await websocket.send_text(message)
+
+    async def to_viewer() -> None:
+        while True:
+            message = await websocket.receive()
+            if message["type"] == "websocket.disconnect":
+                return
+            data = message.get("bytes")
+            await upstream.send(data if data is not None else message.get("text", ""))
+
+    tasks = [asyncio.create_task(to_browser()), asyncio.create_task(to_viewer())]
+    try:
+        await asyncio.wait(tasks, return_when=asyncio.FIRST_COMPLETED)
+    except ConnectionClosed:
+        pass
+    finally:
+        for task in tasks:
+            task.cancel()
+        with contextlib.suppress(Exception):
+            await upstream.close()
+        with contextlib.suppress(Exception):
+            await websocket.close()
