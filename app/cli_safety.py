@@ -12,6 +12,7 @@ import numpy as np
 
 from app.cli_common import UsageError, finite_float, profiles_dir
 from controller.maps import StrainMapSet
+from controller.zones import ZONE_METHODS
 
 
 def _threshold(args: argparse.Namespace) -> float | dict[str, float]:
@@ -50,7 +51,7 @@ def cmd_demo(args: argparse.Namespace) -> int:
     print(f"demo patient: {patient.get('name', 'demo')}; strain maps: {maps.meta.model} ({maps.meta.source})")
     grid = ", ".join(f"{n} {ax[0]:g}..{ax[-1]:g}" for n, ax in (("AR", maps.ar), ("PE", maps.pe), ("SE", maps.se)))
     print(f"  grid: {grid} deg; tendons: {', '.join(maps.tendons)}")
-    for method in ("mvee", "tight"):
+    for method in ZONE_METHODS:
         t0 = time.perf_counter()
         zones = compute_zones(maps, threshold, method=method)
         dt = time.perf_counter() - t0
@@ -88,7 +89,7 @@ def _demo_session(patient: dict[str, object], maps_path: Path, threshold: float,
     log_path = out / "session-exp3.mcap"
     log_path.unlink(missing_ok=True)  # the demo's own output: replaced on every run
     config = SessionConfig(
-        patient=PatientPlacement.model_validate({**patient, "name": str(patient.get("id", "demo"))}),
+        patient=PatientPlacement.from_profile(patient, name=str(patient.get("id", "demo"))),
         maps_path=maps_path,
         threshold=threshold,
         scenario="exp3",
@@ -177,7 +178,7 @@ def add_commands(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> No
     )
     zones.add_argument(
         "--method",
-        choices=("mvee", "tight"),
+        choices=ZONE_METHODS,
         default="mvee",
         help="mvee: one ellipse per cluster (thesis); tight: split loose ellipses (default mvee)",
     )

@@ -11,9 +11,11 @@ from pydantic import ValidationError
 from tqdm import tqdm
 
 from app.cli_common import UsageError, finite_float, profiles_dir
+from controller.backends import SCENARIOS
 from controller.control.config import PatientPlacement, SessionConfig
 from controller.control.law import TickResult
 from controller.control.modes import MODES
+from controller.zones import ZONE_METHODS
 
 
 def load_profile(name_or_path: str) -> tuple[dict[str, Any], Path]:
@@ -34,7 +36,7 @@ def config_from_args(args: argparse.Namespace) -> SessionConfig:
     threshold = args.threshold if args.threshold is not None else profile.get("threshold_percent", 2.4)
     try:
         return SessionConfig(
-            patient=PatientPlacement(**{**profile, "name": profile.get("id", args.profile)}),
+            patient=PatientPlacement.from_profile(profile, name=profile.get("id", args.profile)),
             maps_path=maps,
             threshold=threshold,
             zone_method=args.zones,
@@ -97,13 +99,13 @@ def add_commands(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> No
     run.add_argument("--backend", choices=("mujoco",), default="mujoco", help="robot backend (default mujoco)")
     run.add_argument("--profile", default="demo", help="a shipped profile name or a profile folder (default demo)")
     run.add_argument("--maps", type=Path, help="strain-map file (default: the profile's strainmaps.npz)")
-    run.add_argument("--scenario", default="exp3", help="simulated patient: exp1, exp2, exp3, explore, passive")
+    run.add_argument("--scenario", choices=SCENARIOS, default="exp3", help="simulated patient (default exp3)")
     run.add_argument("--mode", choices=MODES, default="free", help="exercise mode (default free)")
     run.add_argument("--mode-ar", type=finite_float, help="held AR (deg) for fixed_ar")
     run.add_argument("--mode-pe", type=finite_float, help="held PE (deg) for fixed_position")
     run.add_argument("--mode-se", type=finite_float, help="held SE (deg) for fixed_position")
     run.add_argument("--threshold", type=finite_float, help="strain threshold, percent (default: the profile's)")
-    run.add_argument("--zones", choices=("mvee", "tight"), default="mvee", help="zone method (default mvee)")
+    run.add_argument("--zones", choices=ZONE_METHODS, default="mvee", help="zone method (default mvee)")
     run.add_argument("--duration", type=finite_float, default=30.0, help="session length, s (default 30)")
     run.add_argument("--rate", type=finite_float, default=500.0, help="control rate, Hz, 200..1000 (default 500)")
     run.add_argument("--log", type=Path, required=True, help="the MCAP session log to write (must not exist)")

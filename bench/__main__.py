@@ -19,7 +19,7 @@ import numpy as np
 
 from controller.maps import StrainMapSet
 from controller.safety import SafetyField
-from controller.zones import Ellipse, compute_zones, zone_metrics
+from controller.zones import ZONE_METHODS, Ellipse, compute_zones, zone_metrics
 
 REPO = Path(__file__).resolve().parents[1]
 BATON = REPO.parent / "shared" / "reference" / "baton" / "strain_maps"
@@ -54,7 +54,7 @@ def per_call_us(fn: Callable[[np.ndarray], object], inputs: np.ndarray) -> np.nd
 def bench_zones(maps: StrainMapSet, runs: int) -> None:
     print(f"\n== zones of all {len(maps.ar)} maps at threshold 2.4 ({runs} runs; target <= 0.5 s for mvee)")
     medians = {}
-    for method in ("mvee", "tight"):
+    for method in ZONE_METHODS:
         times = repeat(lambda m=method: compute_zones(maps, 2.4, method=m), runs)  # type: ignore[misc]
         medians[method] = statistics.median(times)
         metrics = zone_metrics(maps, compute_zones(maps, 2.4, method=method))
@@ -74,7 +74,7 @@ def bench_reference(maps: StrainMapSet, n: int, runs: int) -> None:
     path = np.column_stack(
         [-30 + 50 * np.sin(0.21 * t_s), 70 + 80 * np.sin(0.37 * t_s + 1.0), 72 + 70 * np.sin(0.53 * t_s + 2.0)]
     )
-    for method in ("mvee", "tight"):
+    for method in ZONE_METHODS:
         zones = compute_zones(maps, 2.4, method=method)
         for label, hysteresis in (("hysteresis on ", True), ("hysteresis off", False)):
             field = SafetyField(zones, hysteresis=hysteresis)

@@ -27,7 +27,7 @@ PROFILE = json.loads((REPO / "profiles" / "demo" / "patient.json").read_text())
 
 def _config(maps_path: Path, log_path: Path, rate_hz: float, duration_s: float, realtime: bool) -> SessionConfig:
     return SessionConfig(
-        patient=PatientPlacement(**{**PROFILE, "name": "bench"}),
+        patient=PatientPlacement.from_profile(PROFILE, name="bench"),
         maps_path=maps_path,
         scenario="exp3",
         rate_hz=rate_hz,

@@ -48,7 +48,7 @@ def main() -> None:
         for name, mode in EXPERIMENTS.items():
             log_path = Path(tmp) / f"{name}.mcap"
             config = SessionConfig(
-                patient=PatientPlacement(**{**profile, "name": "demo"}),
+                patient=PatientPlacement.from_profile(profile, name="demo"),
                 maps_path=maps_path,
                 scenario=name,
                 duration_s=args.duration,

@@ -95,3 +95,26 @@ def test_unknown_patient_is_404(api: httpx.Client) -> None:
     assert api.get("/api/patients/999999").status_code == 404
     assert api.get("/api/patients/0").status_code == 422
     assert api.get("/api/patients/99999999999999999999999").status_code == 422
+
+
+def test_options_are_the_definitions_the_server_validates_with(api: httpx.Client) -> None:
+    """GET /api/options gives the browser its lists and bounds from their one definition each."""
+    from app.models.patient import PLACEMENT_FIELDS, PatientBase
+    from controller.backends import SCENARIOS
+    from controller.body_size import BODY_MASS_KG, UPPER_ARM_LENGTH_M
+    from controller.control.modes import MODES
+    from controller.maps import TENDONS
+    from controller.zones import ZONE_METHODS
+
+    options = api.get("/api/options").json()
+    assert options["modes"] == list(MODES) and options["scenarios"] == list(SCENARIOS)
+    assert options["zone_methods"] == list(ZONE_METHODS) and options["tendons"] == list(TENDONS)
+    assert options["range_of_motion_deg"]["se"] == {"low": 0.0, "high": 144.0}
+    assert (options["body_mass_kg"]["low"], options["body_mass_kg"]["high"]) == BODY_MASS_KG
+    assert (options["upper_arm_length_m"]["low"], options["upper_arm_length_m"]["high"]) == UPPER_ARM_LENGTH_M
+    # the bounds it names are the ones the API enforces
+    low = api.post("/api/patients", json=patient_body(body_mass_kg=BODY_MASS_KG[0] - 0.5))
+    assert low.status_code == 422 and "body_mass_kg" in low.text
+    # every field the controller takes is a patient field (and the control profile sends exactly those)
+    assert set(PLACEMENT_FIELDS) <= set(PatientBase.model_fields)
+    assert "length_shoulder_to_ee_m" not in PatientBase.model_fields

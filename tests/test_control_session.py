@@ -32,7 +32,7 @@ KEY = new_key()  # the session key of these tests' commands and telemetry
 
 def config(tmp_path: Path, **overrides: Any) -> SessionConfig:
     fields: dict[str, Any] = {
-        "patient": PatientPlacement(**{**PROFILE, "name": "demo"}),
+        "patient": PatientPlacement.from_profile(PROFILE, name="demo"),
         "maps_path": DEMO / "strainmaps.npz",
         "threshold": 2.4,
         "scenario": "exp3",

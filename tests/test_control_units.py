@@ -155,3 +155,19 @@ def test_real_time_scheduling_of_the_loop_and_normal_children(priority: int) -> 
     else:
         assert got == "SCHED_FIFO 50" and policy == os.SCHED_FIFO | os.SCHED_RESET_ON_FORK
     assert child == os.SCHED_OTHER and after == os.SCHED_OTHER  # what it starts, and itself afterwards
+
+
+def test_placement_takes_exactly_its_fields() -> None:
+    """PatientPlacement forbids unknown fields (a field the controller should use is never dropped silently);
+    from_profile picks its own fields out of a profile file, which has the clinic's fields too."""
+    import json
+
+    from pydantic import ValidationError
+
+    from controller.control.config import PatientPlacement
+
+    profile = json.loads((Path(__file__).resolve().parents[1] / "profiles" / "demo" / "patient.json").read_text())
+    placement = PatientPlacement.from_profile(profile, name="demo")
+    assert placement.name == "demo" and placement.upper_arm_length_m == profile["upper_arm_length_m"]
+    with pytest.raises(ValidationError, match="affected_side"):
+        PatientPlacement(**{**placement.model_dump(), "affected_side": "right"})

@@ -4,7 +4,7 @@
 
 import { api, logout, token, withLogin } from "/web/common.js";
 
-const TENDONS = ["supraspinatus", "infraspinatus", "subscapularis", "teres_minor"];
+let options = null; // GET /api/options: the names and bounds the server validates with (applyOptions)
 let patients = [];
 let selected = null; // the open patient's record
 
@@ -77,17 +77,111 @@ async function refreshPatients() {
   );
 }
 
+// The patient fields, once for both forms (new patient, edit): a field of the API's patient is added here only.
+// kind: text | number (bounds: the key of its range in the options) | select (choices: the key of its list) |
+// vector (count numbers) | range (low, high degrees; bounds from the options' range of motion).
+const PATIENT_FIELDS = [
+  { name: "name", label: "Name", kind: "text", maxlength: 200 },
+  { name: "upper_arm_length_m", label: "Upper arm, m", kind: "number", step: 0.005, bounds: "upper_arm_length_m", initial: 0.3 },
+  { name: "body_mass_kg", label: "Body mass, kg", kind: "number", step: 0.5, bounds: "body_mass_kg", initial: 75 },
+  { name: "affected_side", label: "Treated side", kind: "select", choices: "affected_sides" },
+  { name: "p_base_shoulder_m", label: "Shoulder in the robot frame x, y, z (m)", kind: "vector", count: 3,
+    initial: "0, 0.9, 0.8", error: "shoulder position (x, y, z in m)" },
+  { name: "ar_deg", label: "AR range, °", kind: "range", angle: "ar" },
+  { name: "pe_deg", label: "PE range, °", kind: "range", angle: "pe" },
+  { name: "se_deg", label: "SE range, °", kind: "range", angle: "se" },
+  { name: "notes", label: "Notes", kind: "text", maxlength: 10000, optional: true, wide: true },
+];
+
+function setBounds(input, bounds) {
+  input.min = String(bounds.low);
+  input.max = String(bounds.high);
+}
+
+/** The inputs of PATIENT_FIELDS at the start of `form`; `initial`: prefill (the new-patient form). */
+function renderPatientFields(form, initial) {
+  const labels = PATIENT_FIELDS.map((f) => {
+    let input;
+    if (f.kind === "select") {
+      input = el("select", null, { name: f.name });
+      options[f.choices].forEach((c) => input.append(el("option", c)));
+    } else {
+      input = el("input", null, { name: f.name });
+      if (f.kind === "text") input.maxLength = f.maxlength;
+      if (f.kind === "number") {
+        Object.assign(input, { type: "number", step: String(f.step) });
+        setBounds(input, options[f.bounds]);
+      }
+      if (f.kind === "range") {
+        const r = options.range_of_motion_deg[f.angle];
+        input.placeholder = `${r.low}, ${r.high}`;
+        if (initial) input.value = input.placeholder;
+      } else if (initial && f.initial !== undefined) input.value = String(f.initial);
+    }
+    input.required = !f.optional;
+    const label = el("label", `${f.label} `, f.wide ? { class: "wide" } : {});
+    label.append(input);
+    return label;
+  });
+  form.prepend(...labels);
+}
+
+/** The API body of the patient fields of a submitted form (the ranges as range_of_motion). */
+function readPatientFields(data) {
+  const body = { range_of_motion: {} };
+  PATIENT_FIELDS.forEach((f) => {
+    const value = data.get(f.name);
+    if (f.kind === "number") body[f.name] = Number(value);
+    else if (f.kind === "vector") body[f.name] = parseNumbers(value, f.count, f.error);
+    else if (f.kind === "range") {
+      const [low, high] = parseNumbers(value, 2, f.label);
+      body.range_of_motion[f.name] = { low, high };
+    } else body[f.name] = value || "";
+  });
+  return body;
+}
+
+function fillPatientFields(form, p) {
+  PATIENT_FIELDS.forEach((f) => {
+    if (f.kind === "vector") form[f.name].value = p[f.name].join(", ");
+    else if (f.kind === "range") form[f.name].value = `${p.range_of_motion[f.name].low}, ${p.range_of_motion[f.name].high}`;
+    else form[f.name].value = p[f.name];
+  });
+}
+
+const tendonLabel = (t) => t.charAt(0).toUpperCase() + t.slice(1).replace("_", " ");
+const MODE_LABELS = {
+  free: "free: all angles (thesis exp. 3)",
+  fixed_ar: "axial rotation held (exp. 1)",
+  fixed_position: "PE and SE held (exp. 2)",
+}; // display text only: a mode without one shows its name
+
+/** Everything the dashboard takes from GET /api/options: both patient forms, the per-tendon thresholds, and the
+ * session form's modes, scenarios, held-angle and stiffness bounds. */
+function applyOptions() {
+  renderPatientFields($("#patient-form"), true);
+  renderPatientFields($("#edit-form"), false);
+  const reason = $("#threshold-form [name=reason]").closest("label");
+  options.tendons.forEach((t) => {
+    const label = el("label", `${tendonLabel(t)}, % `);
+    label.append(el("input", null, { name: t, type: "number", step: "0.1", min: "0.1", max: "100", placeholder: "overall" }));
+    reason.before(label);
+  });
+  const sf = $("#session-form");
+  sf.mode.replaceChildren(...options.modes.map((m) => el("option", MODE_LABELS[m] || m, { value: m })));
+  sf.scenario.replaceChildren(...options.scenarios.map((s) => el("option", s, { value: s })));
+  sf.mode.value = options.session_defaults.mode;
+  sf.scenario.value = options.session_defaults.scenario;
+  ["ar", "pe", "se"].forEach((a) => setBounds(sf[`mode_${a}_deg`], options.range_of_motion_deg[a]));
+  Object.entries(options.stiffness).forEach(([k, s]) => {
+    setBounds(sf[k], s);
+    sf[k].placeholder = String(s.default);
+  });
+  showModeFields();
+}
+
 onSubmit($("#patient-form"), async (data) => {
-  const p = data.get("p_base_shoulder_m").split(/[ ,;]+/).filter(Boolean).map(Number);
-  if (p.length !== 3 || p.some((v) => !Number.isFinite(v))) throw new Error("shoulder position: three numbers x, y, z in m");
-  const body = {
-    name: data.get("name"),
-    upper_arm_length_m: Number(data.get("upper_arm_length_m")),
-    body_mass_kg: Number(data.get("body_mass_kg")),
-    affected_side: data.get("affected_side"),
-    p_base_shoulder_m: p,
-    notes: data.get("notes") || "",
-  };
+  const body = readPatientFields(data);
   const overall = numberOrNull(data.get("overall_percent"));
   if (overall !== null) body.threshold = { overall_percent: overall };
   const created = await api("/api/patients", { method: "POST", json: body });
@@ -108,7 +202,7 @@ async function openPatient(id) {
     `[${p.p_base_shoulder_m.join(", ")}] m in the robot frame. ${p.notes || ""}`;
   const form = $("#threshold-form");
   form.overall_percent.value = p.threshold ? p.threshold.overall_percent : "";
-  TENDONS.forEach((t) => (form[t].value = (p.threshold && p.threshold.per_tendon_percent[t]) || ""));
+  options.tendons.forEach((t) => (form[t].value = (p.threshold && p.threshold.per_tendon_percent[t]) || ""));
   form.reason.value = "";
   fillEditForm(p);
   await Promise.all([refreshHistory(), refreshSessions(), refreshMaps()]);
@@ -129,7 +223,7 @@ async function refreshHistory() {
 
 onSubmit($("#threshold-form"), async (data) => {
   const per = {};
-  TENDONS.forEach((t) => {
+  options.tendons.forEach((t) => {
     const v = numberOrNull(data.get(t));
     if (v !== null) per[t] = v;
   });
@@ -142,35 +236,17 @@ onSubmit($("#threshold-form"), async (data) => {
 function parseNumbers(text, count, what) {
   const values = String(text).split(/[ ,;]+/).filter(Boolean).map(Number);
   if (values.length !== count || values.some((v) => !Number.isFinite(v))) {
-    throw new Error(`${what}: ${count} numbers, separated by commas`);
+    throw new Error(`${what}: ${{ 2: "two", 3: "three" }[count] || count} numbers, separated by commas`);
   }
   return values;
 }
 
 function fillEditForm(p) {
-  const f = $("#edit-form");
-  ["name", "upper_arm_length_m", "body_mass_kg", "affected_side", "notes"].forEach((k) => (f[k].value = p[k]));
-  f.p_base_shoulder_m.value = p.p_base_shoulder_m.join(", ");
-  ["ar_deg", "pe_deg", "se_deg"].forEach((k) => {
-    const r = p.range_of_motion[k];
-    f[k].value = `${r.low}, ${r.high}`;
-  });
+  fillPatientFields($("#edit-form"), p);
 }
 
 onSubmit($("#edit-form"), async (data) => {
-  const range = (k, what) => {
-    const [low, high] = parseNumbers(data.get(k), 2, what);
-    return { low, high };
-  };
-  const body = {
-    name: data.get("name"),
-    upper_arm_length_m: Number(data.get("upper_arm_length_m")),
-    body_mass_kg: Number(data.get("body_mass_kg")),
-    affected_side: data.get("affected_side"),
-    p_base_shoulder_m: parseNumbers(data.get("p_base_shoulder_m"), 3, "shoulder position"),
-    range_of_motion: { ar_deg: range("ar_deg", "AR range"), pe_deg: range("pe_deg", "PE range"), se_deg: range("se_deg", "SE range") },
-    notes: data.get("notes") || "",
-  };
+  const body = readPatientFields(data);
   await api(`/api/patients/${selected.id}`, { method: "PATCH", json: body });
   await openPatient(selected.id);
 });
@@ -293,12 +369,9 @@ onSubmit($("#session-form"), async (data) => {
     realtime: data.get("realtime") === "on",
     stiffness: {},
   };
-  if (body.mode === "fixed_ar") body.mode_ar_deg = Number(data.get("mode_ar_deg"));
-  if (body.mode === "fixed_position") {
-    body.mode_pe_deg = Number(data.get("mode_pe_deg"));
-    body.mode_se_deg = Number(data.get("mode_se_deg"));
-  }
-  ["k_high_pos", "k_high_rot", "k_low_pos", "k_low_rot"].forEach((k) => {
+  // the held angles of the chosen mode: the inputs of its labels (data-mode)
+  document.querySelectorAll(`#session-form [data-mode="${body.mode}"] input`).forEach((i) => (body[i.name] = Number(i.value)));
+  Object.keys(options.stiffness).forEach((k) => {
     const v = numberOrNull(data.get(k));
     if (v !== null) body.stiffness[k] = v;
   });
@@ -383,6 +456,8 @@ async function start() {
     $("#patient-greeting").textContent = own.length ? `Hello, ${own[0].name}` : "Hello";
     return;
   }
+  options = await api("/api/options");
+  applyOptions();
   await refreshPatients();
   const wanted = Number(new URLSearchParams(location.search).get("patient")) || (patients[0] && patients[0].id);
   if (wanted) await openPatient(wanted);

@@ -4,20 +4,23 @@ from __future__ import annotations
 
 import math
 from datetime import datetime
-from typing import Literal, Self
+from typing import Literal, Self, get_args
 
 from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
 
 from app.models.common import Finite
 from app.models.threshold import ThresholdBase
+from controller.body_size import BodyMass, UpperArmLength
+from controller.control.config import Matrix3, PatientPlacement, Vector3
 from controller.errors import KinematicsError
 from controller.rotations import check_rotation
+from controller.safety import RangeOfMotion as ControllerRangeOfMotion
 
-# The thesis's feasible shoulder ranges in degrees (strain maps cover them): AR, PE, SE.
-THESIS_RANGES_DEG = {"ar_deg": (-90.0, 90.0), "pe_deg": (-20.0, 160.0), "se_deg": (0.0, 144.0)}
+# The thesis's feasible shoulder ranges in degrees (strain maps cover them): the controller's default range.
+THESIS_ROM = ControllerRangeOfMotion()
 
-Vector3 = tuple[Finite, Finite, Finite]
-Matrix3 = tuple[Vector3, Vector3, Vector3]
+Side = Literal["right", "left"]  # the treated shoulder
+SIDES: tuple[Side, ...] = get_args(Side)
 
 
 class AngleRange(BaseModel):
@@ -39,29 +42,40 @@ class RangeOfMotion(BaseModel):
 
     model_config = ConfigDict(extra="forbid")
 
-    ar_deg: AngleRange = Field(default=AngleRange(low=-90.0, high=90.0), description="axial rotation, degrees")
-    pe_deg: AngleRange = Field(default=AngleRange(low=-20.0, high=160.0), description="plane of elevation, degrees")
-    se_deg: AngleRange = Field(default=AngleRange(low=0.0, high=144.0), description="shoulder elevation, degrees")
+    ar_deg: AngleRange = Field(default=AngleRange(low=THESIS_ROM.ar[0], high=THESIS_ROM.ar[1]),
+                               description="axial rotation, degrees")  # fmt: skip
+    pe_deg: AngleRange = Field(default=AngleRange(low=THESIS_ROM.pe[0], high=THESIS_ROM.pe[1]),
+                               description="plane of elevation, degrees")  # fmt: skip
+    se_deg: AngleRange = Field(default=AngleRange(low=THESIS_ROM.se[0], high=THESIS_ROM.se[1]),
+                               description="shoulder elevation, degrees")  # fmt: skip
 
     @model_validator(mode="after")
     def _within_thesis(self) -> Self:
-        for name, (lo, hi) in THESIS_RANGES_DEG.items():
+        for angle, (lo, hi) in zip(THESIS_ROM._fields, THESIS_ROM, strict=True):
+            name = f"{angle}_deg"
             r: AngleRange = getattr(self, name)
             if r.low < lo or r.high > hi:
                 raise ValueError(f"{name} must lie within {lo:g}..{hi:g} deg, got {r.low:g}..{r.high:g}")
         return self
 
+    def for_controller(self) -> ControllerRangeOfMotion:
+        """The controller's RangeOfMotion: (low, high) degrees per angle."""
+        return ControllerRangeOfMotion(
+            ar=(self.ar_deg.low, self.ar_deg.high), pe=(self.pe_deg.low, self.pe_deg.high),
+            se=(self.se_deg.low, self.se_deg.high),
+        )  # fmt: skip
+
 
 class PatientBase(BaseModel):
+    """A patient profile: the controller's placement fields (controller.control.config.PatientPlacement: their
+    types and bounds come from there) and the clinic's (side, range of motion, notes)."""
+
     model_config = ConfigDict(extra="forbid")
 
     name: str = Field(min_length=1, max_length=200, description="display name or pseudonym")
-    upper_arm_length_m: float = Field(ge=0.15, le=0.5, description="shoulder centre to elbow in m, 0.15..0.5")
-    length_shoulder_to_ee_m: float | None = Field(
-        default=None, ge=0.1, le=1.0, description="shoulder centre to the brace (end effector) in m, 0.1..1.0"
-    )
-    body_mass_kg: float = Field(ge=25.0, le=250.0, description="body mass in kg, 25..250")
-    affected_side: Literal["left", "right"] = Field(description="the treated shoulder")
+    upper_arm_length_m: UpperArmLength
+    body_mass_kg: BodyMass
+    affected_side: Side = Field(description="the treated shoulder")
     p_base_shoulder_m: Vector3 = Field(description="shoulder centre in the robot base frame in m, |p| <= 2")
     R_base_shoulder: Matrix3 = Field(
         default=((1.0, 0.0, 0.0), (0.0, 1.0, 0.0), (0.0, 0.0, 1.0)),
@@ -97,10 +111,9 @@ class PatientUpdate(BaseModel):
     model_config = ConfigDict(extra="forbid")
 
     name: str | None = Field(default=None, min_length=1, max_length=200)
-    upper_arm_length_m: float | None = Field(default=None, ge=0.15, le=0.5, description="m")
-    length_shoulder_to_ee_m: float | None = Field(default=None, ge=0.1, le=1.0, description="m")
-    body_mass_kg: float | None = Field(default=None, ge=25.0, le=250.0, description="kg")
-    affected_side: Literal["left", "right"] | None = None
+    upper_arm_length_m: UpperArmLength | None = None
+    body_mass_kg: BodyMass | None = None
+    affected_side: Side | None = None
     p_base_shoulder_m: Vector3 | None = Field(default=None, description="m, robot base frame")
     R_base_shoulder: Matrix3 | None = Field(default=None, description="rotation matrix, rows")
     range_of_motion: RangeOfMotion | None = Field(default=None, description="degrees")
@@ -113,3 +126,8 @@ class PatientPublic(PatientBase):
     archived: bool
     created_at: datetime = Field(description="UTC")
     updated_at: datetime = Field(description="UTC")
+
+
+# The fields the control process takes (app.store.patients.control_profile sends exactly these; a test checks that
+# PatientBase has each of them).
+PLACEMENT_FIELDS: tuple[str, ...] = tuple(PatientPlacement.model_fields)

@@ -9,11 +9,16 @@ from pydantic import BaseModel, ConfigDict, Field, model_validator
 
 from app.models.common import Finite
 from app.models.threshold import ThresholdBase
+from controller.backends import ScenarioName
+from controller.control.config import StiffnessPos, StiffnessRot
+from controller.control.modes import ModeName
+from controller.safety import RangeOfMotion
+
+THESIS_ROM = RangeOfMotion()  # the held angles of a mode lie in the thesis's ranges (degrees)
 
 SessionStatus = Literal["created", "running", "paused", "stopping", "finished", "failed", "safe_state"]
 ACTIVE: tuple[str, ...] = ("running", "paused", "stopping")
 ENDED: tuple[str, ...] = ("finished", "failed", "safe_state")
-SCENARIOS = ("exp1", "exp2", "exp3", "explore", "passive")  # controller.backends.scenarios.SCENARIOS
 
 
 class Stiffness(BaseModel):
@@ -22,10 +27,10 @@ class Stiffness(BaseModel):
 
     model_config = ConfigDict(extra="forbid")
 
-    k_high_pos: float | None = Field(default=None, gt=0, le=3000, description="N/m, when unsafe")
-    k_high_rot: float | None = Field(default=None, gt=0, le=150, description="Nm/rad, when unsafe")
-    k_low_pos: float | None = Field(default=None, gt=0, le=3000, description="N/m, when safe")
-    k_low_rot: float | None = Field(default=None, gt=0, le=150, description="Nm/rad, when safe")
+    k_high_pos: StiffnessPos | None = Field(default=None, description="N/m, when unsafe")
+    k_high_rot: StiffnessRot | None = Field(default=None, description="Nm/rad, when unsafe")
+    k_low_pos: StiffnessPos | None = Field(default=None, description="N/m, when safe")
+    k_low_rot: StiffnessRot | None = Field(default=None, description="Nm/rad, when safe")
 
 
 class SessionBase(BaseModel):
@@ -34,15 +39,16 @@ class SessionBase(BaseModel):
     patient_id: int = Field(ge=1, le=2**62, description="the patient")
     map_id: int | None = Field(default=None, ge=1, le=2**62, description="strain-map set; default: the newest")
     threshold: ThresholdBase | None = Field(default=None, description="default: the patient's current threshold")
-    mode: Literal["free", "fixed_ar", "fixed_position"] = Field(default="free", description="exercise mode")
-    mode_ar_deg: Finite | None = Field(default=None, ge=-90, le=90, description="held AR (fixed_ar), degrees")
-    mode_pe_deg: Finite | None = Field(default=None, ge=-20, le=160, description="held PE (fixed_position), deg")
-    mode_se_deg: Finite | None = Field(default=None, ge=0, le=144, description="held SE (fixed_position), deg")
+    mode: ModeName = Field(default="free", description="exercise mode")
+    mode_ar_deg: Finite | None = Field(default=None, ge=THESIS_ROM.ar[0], le=THESIS_ROM.ar[1],
+                                       description="held AR (fixed_ar), degrees")  # fmt: skip
+    mode_pe_deg: Finite | None = Field(default=None, ge=THESIS_ROM.pe[0], le=THESIS_ROM.pe[1],
+                                       description="held PE (fixed_position), deg")  # fmt: skip
+    mode_se_deg: Finite | None = Field(default=None, ge=THESIS_ROM.se[0], le=THESIS_ROM.se[1],
+                                       description="held SE (fixed_position), deg")  # fmt: skip
     stiffness: Stiffness = Field(default_factory=Stiffness)
     backend: Literal["mujoco", "fri"] = Field(default="mujoco", description="mujoco (the stand-in); fri: not yet")
-    scenario: Literal["exp1", "exp2", "exp3", "explore", "passive"] = Field(
-        default="exp3", description="the simulated patient's behaviour (MuJoCo stand-in)"
-    )
+    scenario: ScenarioName = Field(default="exp3", description="the simulated patient's behaviour (MuJoCo stand-in)")
     seed: int = Field(default=0, ge=0, le=2**31, description="drives the 'explore' scenario")
     duration_s: float = Field(default=30.0, gt=0, le=4 * 3600, description="seconds")
     rate_hz: float = Field(default=500.0, ge=200, le=1000, description="control rate, Hz")

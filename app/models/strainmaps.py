@@ -3,12 +3,13 @@
 from __future__ import annotations
 
 from datetime import datetime
-from typing import Any, Literal
+from typing import Any
 
 from pydantic import BaseModel, Field
 
 from app.models.patient import RangeOfMotion
 from app.models.threshold import ThresholdBase
+from controller.zones import ZoneMethod
 
 
 class AxisPublic(BaseModel):
@@ -59,7 +60,7 @@ class ZonePreview(BaseModel):
     patient_id: int
     map_id: int
     threshold: ThresholdBase
-    method: Literal["mvee", "tight"]
+    method: ZoneMethod
     range_of_motion: RangeOfMotion
     safe_pose_left: bool = Field(description="false if some reachable map has no safe pose in the range of motion")
     warning: str | None = None

@@ -6,7 +6,8 @@ from datetime import datetime
 
 from pydantic import BaseModel, ConfigDict, Field
 
-from app.models.common import StrainPercent, Tendon
+from app.models.common import StrainPercent
+from controller.maps import Tendon
 
 
 class ThresholdBase(BaseModel):

@@ -9,7 +9,7 @@ from sqlalchemy import select
 from sqlalchemy.orm import Session
 
 from app.core.errors import Conflict, InvalidInput, NotFound
-from app.models.patient import PatientBase, PatientCreate, PatientPublic, PatientUpdate
+from app.models.patient import PLACEMENT_FIELDS, PatientBase, PatientCreate, PatientPublic, PatientUpdate
 from app.models.threshold import ThresholdBase
 from app.store.tables import Patient, ThresholdChange, utc_now
 
@@ -108,13 +108,6 @@ def last_threshold_change(db: Session, patient_id: int) -> ThresholdChange | Non
 
 
 def control_profile(patient: Patient) -> dict[str, Any]:
-    """The patient as the control process takes it (controller.control.config.PatientPlacement, and
-    MujocoBackend.from_profile): the fields of profiles/demo/patient.json."""
-    profile: dict[str, Any] = {
-        "id": str(patient.id), "name": patient.name, "R_base_shoulder": patient.R_base_shoulder,
-        "p_base_shoulder_m": patient.p_base_shoulder_m, "upper_arm_length_m": patient.upper_arm_length_m,
-        "body_mass_kg": patient.body_mass_kg, "affected_side": patient.affected_side,
-    }  # fmt: skip
-    if patient.length_shoulder_to_ee_m is not None:
-        profile["length_shoulder_to_ee_m"] = patient.length_shoulder_to_ee_m
-    return profile
+    """The patient as the control process takes it: exactly the fields of
+    controller.control.config.PatientPlacement (which forbids any other), read from the stored patient."""
+    return {name: getattr(patient, name) for name in PLACEMENT_FIELDS}

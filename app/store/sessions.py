@@ -47,11 +47,12 @@ def to_public(row: SessionRecord, summary: dict[str, Any] | None = None) -> Sess
 def _config(data: SessionCreate, profile: dict[str, Any], maps: Path, threshold: Any, rom: RangeOfMotion,
             log: Path) -> dict[str, Any]:  # fmt: skip
     stiffness = data.stiffness.model_dump(exclude_none=True)
+    rom_deg = rom.for_controller()
     values: dict[str, Any] = {
         "patient": profile, "maps_path": str(maps), "threshold": threshold, "mode": data.mode,
         "mode_ar_deg": data.mode_ar_deg, "mode_pe_deg": data.mode_pe_deg, "mode_se_deg": data.mode_se_deg,
-        "rom_ar_deg": (rom.ar_deg.low, rom.ar_deg.high), "rom_pe_deg": (rom.pe_deg.low, rom.pe_deg.high),
-        "rom_se_deg": (rom.se_deg.low, rom.se_deg.high), "backend": data.backend, "scenario": data.scenario,
+        "rom_ar_deg": rom_deg.ar, "rom_pe_deg": rom_deg.pe, "rom_se_deg": rom_deg.se,
+        "backend": data.backend, "scenario": data.scenario,
         "seed": data.seed, "duration_s": data.duration_s, "rate_hz": data.rate_hz, "realtime": data.realtime,
         "log_path": str(log), "telemetry_rate_hz": 50.0, **stiffness,
     }  # fmt: skip

@@ -60,6 +60,8 @@ class Patient(Base):
     id: Mapped[int] = mapped_column(Integer, primary_key=True)
     name: Mapped[str] = mapped_column(String(200))
     upper_arm_length_m: Mapped[float] = mapped_column(Float)
+    # unused (no longer in the API: the brace geometry and upper_arm_length_m fix it); the column stays so that
+    # existing databases need no migration
     length_shoulder_to_ee_m: Mapped[float | None] = mapped_column(Float)
     body_mass_kg: Mapped[float] = mapped_column(Float)
     affected_side: Mapped[str] = mapped_column(String(8))

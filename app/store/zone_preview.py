@@ -59,12 +59,6 @@ def reachable_maps(ar: list[float], rom: RangeOfMotion) -> list[int]:
     return list(range(lo, hi + 1))
 
 
-def controller_rom(rom: RangeOfMotion) -> safety.RangeOfMotion:
-    return safety.RangeOfMotion(
-        ar=(rom.ar_deg.low, rom.ar_deg.high), pe=(rom.pe_deg.low, rom.pe_deg.high), se=(rom.se_deg.low, rom.se_deg.high)
-    )
-
-
 def preview(
     maps_dir: Path, row: StrainMapFile, threshold: ThresholdBase, method: str, rom: RangeOfMotion,
     activation: float | None,
@@ -72,7 +66,7 @@ def preview(
     _maps, zones = load_maps_and_zones(maps_dir, row, threshold, method, activation)
     warning = None
     try:
-        safety.SafetyField(zones, controller_rom(rom))
+        safety.SafetyField(zones, rom.for_controller())
     except ZoneError as exc:
         warning = str(exc)
     ar = [float(a) for a in zones.ar]

@@ -10,7 +10,7 @@ mujoco_backend  MujocoBackend: the stand-in (truth() for logs and tests)
 from controller.backends.base import Backend, RobotState, SimulationTruth
 from controller.backends.mujoco_backend import MujocoBackend
 from controller.backends.patient import ArmSegments, Intention, arm_gravity_wrench, arm_segments
-from controller.backends.scenarios import SCENARIOS, Scenario, get_scenario
+from controller.backends.scenarios import SCENARIOS, Scenario, ScenarioName, get_scenario
 
 __all__ = [
     "SCENARIOS",
@@ -20,6 +20,7 @@ __all__ = [
     "MujocoBackend",
     "RobotState",
     "Scenario",
+    "ScenarioName",
     "SimulationTruth",
     "arm_gravity_wrench",
     "arm_segments",

@@ -20,6 +20,7 @@ from typing import NamedTuple
 
 import numpy as np
 
+from controller.body_size import BODY_MASS_KG, UPPER_ARM_LENGTH_M, within
 from controller.errors import BackendError
 
 GRAVITY = 9.81  # m/s^2, along -z of the robot base
@@ -66,14 +67,14 @@ class ArmSegments(NamedTuple):
 
 
 def arm_segments(body_mass_kg: float, upper_arm_length_m: float, sex: str = "male") -> ArmSegments:
-    """ArmSegments by de Leva (1996) for a body mass (kg, 20..250) and an upper-arm length (m, 0.15..0.5)."""
+    """ArmSegments by de Leva (1996) for a body mass (kg) and an upper-arm length (m) within controller.body_size."""
     if sex not in _DE_LEVA:
         raise BackendError(f"sex must be one of {sorted(_DE_LEVA)}, got {sex!r}")
     m_body, length = float(body_mass_kg), float(upper_arm_length_m)
-    if not (math.isfinite(m_body) and 20.0 <= m_body <= 250.0):
-        raise BackendError(f"body_mass_kg must be in [20, 250] kg, got {body_mass_kg!r}")
-    if not (math.isfinite(length) and 0.15 <= length <= 0.5):
-        raise BackendError(f"upper_arm_length_m must be in [0.15, 0.5] m, got {upper_arm_length_m!r}")
+    if not within(m_body, BODY_MASS_KG):
+        raise BackendError(f"body_mass_kg must be in {list(BODY_MASS_KG)} kg, got {body_mass_kg!r}")
+    if not within(length, UPPER_ARM_LENGTH_M):
+        raise BackendError(f"upper_arm_length_m must be in {list(UPPER_ARM_LENGTH_M)} m, got {upper_arm_length_m!r}")
     table, (l_up, l_fo, l_ha) = _DE_LEVA[sex], _LENGTHS_MM[sex]
     l_fore, l_hand = length * l_fo / l_up, length * l_ha / l_up
 

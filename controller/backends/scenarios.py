@@ -17,7 +17,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable
-from typing import NamedTuple
+from typing import Literal, NamedTuple, get_args
 
 import numpy as np
 
@@ -80,7 +80,8 @@ def _passive(t: float) -> np.ndarray:
     return np.array([0.0, 60.0, 45.0])
 
 
-SCENARIOS = ("exp1", "exp2", "exp3", "explore", "passive")
+ScenarioName = Literal["exp1", "exp2", "exp3", "explore", "passive"]
+SCENARIOS: tuple[ScenarioName, ...] = get_args(ScenarioName)
 
 
 def get_scenario(name: str, seed: int = 0) -> Scenario:

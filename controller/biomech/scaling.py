@@ -18,11 +18,10 @@ for the model's consistency and for later loaded conditions.
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 import opensim as osim
 
+from controller import body_size
 from controller.biomech.model_builtin import BUILTIN_NAME, UPPER_ARM_LENGTH_M
 from controller.errors import BiomechError
 
@@ -50,8 +49,8 @@ def scale_model(
 ) -> float:
     """Scale `model` in place (see the module docstring); returns the length factor s (1 if not given).
 
-    upper_arm_length_m in 0.15..0.50 m, body_mass_kg in 20..250 kg, mode in SCALING_MODES; BiomechError
-    otherwise.
+    upper_arm_length_m and body_mass_kg within controller.body_size's bounds, mode in SCALING_MODES;
+    BiomechError otherwise.
     """
     if mode not in SCALING_MODES:
         raise BiomechError(f"unknown scaling mode {mode!r}; available: {list(SCALING_MODES)}")
@@ -61,11 +60,13 @@ def scale_model(
         raise BiomechError(f"the model has no body {HUMERUS!r} to scale; its bodies: {names}")
     factor = 1.0
     if upper_arm_length_m is not None:
-        if not (math.isfinite(upper_arm_length_m) and 0.15 <= upper_arm_length_m <= 0.50):
-            raise BiomechError(f"upper_arm_length_m {upper_arm_length_m!r} is not a length in 0.15..0.50 m")
+        if not body_size.within(upper_arm_length_m, body_size.UPPER_ARM_LENGTH_M):
+            lo, hi = body_size.UPPER_ARM_LENGTH_M
+            raise BiomechError(f"upper_arm_length_m {upper_arm_length_m!r} is not a length in {lo:.2f}..{hi:.2f} m")
         factor = upper_arm_length_m / upper_arm_length(model)
-    if body_mass_kg is not None and not (math.isfinite(body_mass_kg) and 20.0 <= body_mass_kg <= 250.0):
-        raise BiomechError(f"body_mass_kg {body_mass_kg!r} is not a body mass in 20..250 kg")
+    if body_mass_kg is not None and not body_size.within(body_mass_kg, body_size.BODY_MASS_KG):
+        lo, hi = body_size.BODY_MASS_KG
+        raise BiomechError(f"body_mass_kg {body_mass_kg!r} is not a body mass in {lo:g}..{hi:g} kg")
     state = model.initSystem()
     if factor != 1.0:
         scales = osim.ScaleSet()

@@ -7,28 +7,51 @@ builds it from its flags and a profile. Units in the field names or docstrings; 
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping
 from pathlib import Path
-from typing import Annotated, Literal
+from typing import Annotated, Any, Literal, Self
 
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
 
-from controller.control.modes import ExerciseMode
+from controller.backends import ScenarioName
+from controller.body_size import BodyMass, UpperArmLength
+from controller.control.modes import ExerciseMode, ModeName
 from controller.safety import RangeOfMotion
+from controller.zones import ZoneMethod
 
 Finite = Annotated[float, Field(allow_inf_nan=False)]
+Vector3 = tuple[Finite, Finite, Finite]
+Matrix3 = tuple[Vector3, Vector3, Vector3]
+# Cartesian stiffness of the impedance law, (exclusive low, high): the app's session request takes the same bounds
+STIFFNESS_POS_N_M = (0.0, 3000.0)
+STIFFNESS_ROT_NM_RAD = (0.0, 150.0)
+StiffnessPos = Annotated[float, Field(gt=STIFFNESS_POS_N_M[0], le=STIFFNESS_POS_N_M[1], description="N/m")]
+StiffnessRot = Annotated[float, Field(gt=STIFFNESS_ROT_NM_RAD[0], le=STIFFNESS_ROT_NM_RAD[1], description="Nm/rad")]
 
 
 class PatientPlacement(BaseModel):
-    """The patient as the controller sees them: the shoulder in the robot base frame and the arm."""
+    """The patient as the controller sees them: the shoulder in the robot base frame and the arm.
 
-    model_config = ConfigDict(extra="ignore", frozen=True)
+    The source of the patient fields the control process needs: the app's patient profile takes their types
+    from here, and sends exactly these fields (extra="forbid": a field the app sent and this model did not
+    know would otherwise be dropped silently). The brace geometry (controller.robot.brace) fixes where the
+    brace sits on the arm, so the shoulder-to-brace distance follows from upper_arm_length_m.
+    """
+
+    model_config = ConfigDict(extra="forbid", frozen=True)
 
     name: str = "patient"
-    R_base_shoulder: tuple[tuple[Finite, Finite, Finite], tuple[Finite, Finite, Finite], tuple[Finite, Finite, Finite]]
-    p_base_shoulder_m: tuple[Finite, Finite, Finite]
-    upper_arm_length_m: Annotated[float, Field(ge=0.15, le=0.5)]  # shoulder centre to elbow
-    body_mass_kg: Annotated[float, Field(ge=25.0, le=250.0)]
+    R_base_shoulder: Matrix3
+    p_base_shoulder_m: Vector3
+    upper_arm_length_m: UpperArmLength
+    body_mass_kg: BodyMass
+
+    @classmethod
+    def from_profile(cls, profile: Mapping[str, Any], **overrides: Any) -> Self:
+        """The placement of a profile file (profiles/demo/patient.json: the clinic's fields too), its fields
+        only; overrides replace some (e.g. name)."""
+        return cls.model_validate({**{k: profile[k] for k in cls.model_fields if k in profile}, **overrides})
 
     @field_validator("R_base_shoulder")
     @classmethod
@@ -47,8 +70,8 @@ class SessionConfig(BaseModel):
     patient: PatientPlacement
     maps_path: Path  # a cuffguard strain-map file
     threshold: float | dict[str, float] = 2.4  # percent strain: max over tendons, or per tendon
-    zone_method: Literal["mvee", "tight"] = "mvee"
-    mode: Literal["free", "fixed_ar", "fixed_position"] = "free"
+    zone_method: ZoneMethod = "mvee"
+    mode: ModeName = "free"
     mode_ar_deg: Finite | None = None  # held AR for fixed_ar
     mode_pe_deg: Finite | None = None  # held PE for fixed_position
     mode_se_deg: Finite | None = None  # held SE for fixed_position
@@ -56,17 +79,17 @@ class SessionConfig(BaseModel):
     rom_ar_deg: tuple[Finite, Finite] | None = None
     rom_pe_deg: tuple[Finite, Finite] | None = None
     rom_se_deg: tuple[Finite, Finite] | None = None
-    k_high_pos: Annotated[float, Field(gt=0, le=3000)] = 800.0  # N/m, unsafe (thesis)
-    k_high_rot: Annotated[float, Field(gt=0, le=150)] = 30.0  # Nm/rad
-    k_low_pos: Annotated[float, Field(gt=0, le=3000)] = 400.0  # N/m, safe
-    k_low_rot: Annotated[float, Field(gt=0, le=150)] = 15.0  # Nm/rad
+    k_high_pos: StiffnessPos = 800.0  # N/m, unsafe (thesis)
+    k_high_rot: StiffnessRot = 30.0  # Nm/rad
+    k_low_pos: StiffnessPos = 400.0  # N/m, safe
+    k_low_rot: StiffnessRot = 15.0  # Nm/rad
     force_max_n: Annotated[float, Field(gt=0, le=150)] = 60.0  # wrench saturation
     moment_max_nm: Annotated[float, Field(gt=0, le=30)] = 10.0
     torque_limit_fraction: Annotated[float, Field(gt=0, le=1.0)] = 0.5  # of the rated joint torques
     dtau_max_nm_s: Annotated[float, Field(gt=0, le=5000)] = 500.0  # joint-torque rate limit
     offset_rate_deg_s: Annotated[float, Field(gt=0, le=1000)] = 60.0  # guiding-offset rate limit
     backend: Literal["mujoco"] = "mujoco"
-    scenario: str = "exp3"  # the simulated patient's behaviour (MuJoCo backend)
+    scenario: ScenarioName = "exp3"  # the simulated patient's behaviour (MuJoCo backend)
     seed: int = 0
     duration_s: Annotated[float, Field(gt=0, le=4 * 3600)] = 30.0
     rate_hz: Annotated[float, Field(ge=200, le=1000)] = 500.0

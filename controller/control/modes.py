@@ -12,14 +12,14 @@ while unsafe) and guides the free ones. Angles in degrees.
 from __future__ import annotations
 
 import math
-from typing import Literal, NamedTuple
+from typing import Literal, NamedTuple, get_args
 
 import numpy as np
 
 from controller.errors import ControllerError
 
 ModeName = Literal["free", "fixed_ar", "fixed_position"]
-MODES: tuple[str, ...] = ("free", "fixed_ar", "fixed_position")
+MODES: tuple[ModeName, ...] = get_args(ModeName)
 
 
 class ModeError(ControllerError, ValueError):

@@ -12,13 +12,14 @@ Import the public names from here (controller.zones), not from the modules.
 from controller.zones.compute import ZoneMetrics, compute_zones, unsafe_mask, zone_metrics
 from controller.zones.ellipse import Ellipse, closest_point_local, local_closest_beta
 from controller.zones.mvee import MVEE, mvee
-from controller.zones.zone_set import METHODS, Threshold, ZoneSet, check_threshold
+from controller.zones.zone_set import ZONE_METHODS, Threshold, ZoneMethod, ZoneSet, check_threshold
 
 __all__ = [
-    "METHODS",
     "MVEE",
+    "ZONE_METHODS",
     "Ellipse",
     "Threshold",
+    "ZoneMethod",
     "ZoneMetrics",
     "ZoneSet",
     "check_threshold",

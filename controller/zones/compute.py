@@ -27,7 +27,7 @@ from controller.errors import ZoneError
 from controller.maps import StrainMapSet
 from controller.zones.ellipse import Ellipse
 from controller.zones.mvee import mvee
-from controller.zones.zone_set import METHODS, Threshold, ZoneSet, check_threshold
+from controller.zones.zone_set import ZONE_METHODS, Threshold, ZoneSet, check_threshold
 
 __all__ = ["ZoneMetrics", "compute_zones", "unsafe_mask", "zone_metrics"]
 
@@ -97,8 +97,8 @@ def compute_zones(maps: StrainMapSet, threshold: Threshold, method: str = "mvee"
     max_excess: for method "tight", the largest ratio of enclosed safe grid points to a part's own unsafe
     points before that part is split.
     """
-    if method not in METHODS:
-        raise ZoneError(f"unknown zone method {method!r}; available: {list(METHODS)}")
+    if method not in ZONE_METHODS:
+        raise ZoneError(f"unknown zone method {method!r}; available: {list(ZONE_METHODS)}")
     if not (math.isfinite(max_excess) and max_excess >= 0):
         raise ZoneError(f"max_excess must be a finite number >= 0, got {max_excess}")
     checked = check_threshold(threshold, maps.tendons)

@@ -12,7 +12,7 @@ import os
 from collections.abc import Iterator, Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import Any, Literal, get_args
 
 import numpy as np
 
@@ -22,7 +22,8 @@ from controller.zones.ellipse import Ellipse
 
 FORMAT = "cuffguard-zones"
 VERSION = 1
-METHODS = ("mvee", "tight")
+ZoneMethod = Literal["mvee", "tight"]  # controller.zones.compute: one ellipse per cluster, or split until tight
+ZONE_METHODS: tuple[ZoneMethod, ...] = get_args(ZoneMethod)
 
 Threshold = float | Mapping[str, float]
 
@@ -69,8 +70,8 @@ class ZoneSet:
             object.__setattr__(self, name, axis)
         if len(self.zones) != len(self.ar):
             raise ZoneError(f"zone set has {len(self.zones)} maps of zones for {len(self.ar)} AR values")
-        if self.method not in METHODS:
-            raise ZoneError(f"unknown zone method {self.method!r}; available: {list(METHODS)}")
+        if self.method not in ZONE_METHODS:
+            raise ZoneError(f"unknown zone method {self.method!r}; available: {list(ZONE_METHODS)}")
         object.__setattr__(self, "zones", tuple(tuple(z) for z in self.zones))
         object.__setattr__(self, "tendons", tuple(self.tendons))
 

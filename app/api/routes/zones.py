@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from typing import Annotated, Literal
+from typing import Annotated
 
 from fastapi import APIRouter, Query, Response
 from fastapi.concurrency import run_in_threadpool
@@ -15,6 +15,7 @@ from app.models.strainmaps import ZonePreview
 from app.models.threshold import ThresholdBase
 from app.store import maps, patients, zone_preview
 from app.store.tables import StrainMapFile
+from controller.zones import ZoneMethod
 
 router = APIRouter(prefix="/api/patients/{patient_id}", tags=["zones"])
 
@@ -22,7 +23,7 @@ ThresholdQuery = Annotated[
     float | None,
     Query(gt=0.0, le=100.0, allow_inf_nan=False, description="overall threshold in percent (default: the patient's)"),
 ]
-MethodQuery = Annotated[Literal["mvee", "tight"], Query(description="mvee (the thesis) or tight (split loose zones)")]
+MethodQuery = Annotated[ZoneMethod, Query(description="mvee (the thesis) or tight (split loose zones)")]
 MapQuery = Annotated[int | None, Query(ge=1, le=MAX_ID, description="strain-map set id (default: the newest)")]
 ActivationQuery = Annotated[
     float | None, Query(ge=0.0, le=1.0, allow_inf_nan=False, description="activation level, for multi-level files")

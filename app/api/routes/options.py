@@ -1,0 +1,71 @@
+"""The option lists and bounds the browser builds its forms from (GET /api/options), so that no name or bound is
+typed again in web/: each comes from its one definition in controller/ or app/models/."""
+
+from __future__ import annotations
+
+from fastapi import APIRouter
+from pydantic import BaseModel, Field
+
+from app.api.deps import CurrentUser
+from app.models.patient import SIDES, THESIS_ROM, Side
+from app.models.sessions import SessionBase, Stiffness
+from controller.backends import SCENARIOS, ScenarioName
+from controller.body_size import BODY_MASS_KG, UPPER_ARM_LENGTH_M
+from controller.control.config import STIFFNESS_POS_N_M, STIFFNESS_ROT_NM_RAD, SessionConfig
+from controller.control.modes import MODES, ModeName
+from controller.maps import TENDONS, Tendon
+from controller.zones import ZONE_METHODS, ZoneMethod
+
+router = APIRouter(prefix="/api/options", tags=["options"])
+
+
+class Bounds(BaseModel):
+    low: float
+    high: float
+
+
+class StiffnessOption(Bounds):
+    default: float = Field(description="the value when the request leaves it unset")
+
+
+class Options(BaseModel):
+    zone_methods: list[ZoneMethod]
+    modes: list[ModeName] = Field(description="exercise modes")
+    scenarios: list[ScenarioName] = Field(description="the simulated patient's behaviours (MuJoCo stand-in)")
+    tendons: list[Tendon]
+    affected_sides: list[Side]
+    range_of_motion_deg: dict[str, Bounds] = Field(description="the thesis's ranges, ar, pe, se: the widest allowed")
+    upper_arm_length_m: Bounds
+    body_mass_kg: Bounds
+    stiffness: dict[str, StiffnessOption] = Field(
+        description="k_high_pos, k_low_pos (N/m), k_high_rot, k_low_rot (Nm/rad); the low bound is exclusive"
+    )
+    session_defaults: dict[str, str] = Field(description="a new session's mode and scenario when unset")
+
+
+def _bounds(pair: tuple[float, float]) -> Bounds:
+    return Bounds(low=pair[0], high=pair[1])
+
+
+@router.get("", response_model=Options)
+def read_options(_: CurrentUser) -> Options:
+    """Names (zone methods, exercise modes, scenarios, tendons, sides) and bounds (range of motion, body size,
+    stiffness) as the server validates them."""
+    bounds = {"pos": STIFFNESS_POS_N_M, "rot": STIFFNESS_ROT_NM_RAD}
+    stiffness = {
+        name: StiffnessOption(low=lo, high=hi, default=SessionConfig.model_fields[name].default)
+        for name in Stiffness.model_fields
+        for lo, hi in [bounds[name.rsplit("_", 1)[1]]]
+    }
+    return Options(
+        zone_methods=list(ZONE_METHODS),
+        modes=list(MODES),
+        scenarios=list(SCENARIOS),
+        tendons=list(TENDONS),
+        affected_sides=list(SIDES),
+        range_of_motion_deg={name: _bounds(r) for name, r in zip(THESIS_ROM._fields, THESIS_ROM, strict=True)},
+        upper_arm_length_m=_bounds(UPPER_ARM_LENGTH_M),
+        body_mass_kg=_bounds(BODY_MASS_KG),
+        stiffness=stiffness,
+        session_defaults={name: SessionBase.model_fields[name].default for name in ("mode", "scenario")},
+    )
