@@ -46,8 +46,10 @@ def test_every_muscle_at_sampled_poses_and_activations_agrees_with_opensim(opens
     assert worst <= BOUND_PERCENT, f"max |vectorised - OpenSim| = {worst:.3g} % strain"
 
 
-def slider_model() -> osim.Model:
-    """One pennated Millard muscle (non-default curves) from ground to a body on a slider: path length = q."""
+def slider_model(damping: float = 0.1) -> osim.Model:
+    """One pennated Millard muscle (non-default curves) from ground to a body on a slider: path length = q.
+    damping 0 is the classic (undamped) model: OpenSim then sets the active curve's minimum to 0.1, and a slack
+    tendon takes all 200 iterations to reach the fibre's lower bound."""
     model = osim.Model()
     body = osim.Body("b", 1.0, osim.Vec3(0.0), osim.Inertia(0.01, 0.01, 0.01))
     model.addBody(body)
@@ -59,6 +61,7 @@ def slider_model() -> osim.Model:
     m = osim.Millard2012EquilibriumMuscle("m", 800.0, 0.06, 0.09, 0.35)  # N, m, m, rad
     m.upd_TendonForceLengthCurve().set_strain_at_one_norm_force(0.06)
     m.upd_FiberForceLengthCurve().set_strain_at_one_norm_force(0.5)
+    m.set_fiber_damping(damping)
     m.addNewPathPoint("origin", model.getGround(), osim.Vec3(0.0))
     m.addNewPathPoint("insertion", body, osim.Vec3(0.0))
     model.addForce(m)
@@ -66,9 +69,10 @@ def slider_model() -> osim.Model:
     return model
 
 
+@pytest.mark.parametrize("damping", [0.1, 0.0])
 @pytest.mark.parametrize("activation", [0.0, 0.3, 1.0])
-def test_a_pennated_muscle_from_slack_to_stretched_agrees_with_opensim(activation: float) -> None:
-    model = slider_model()
+def test_a_pennated_muscle_from_slack_to_stretched_agrees_with_opensim(activation: float, damping: float) -> None:
+    model = slider_model(damping)
     state = model.initSystem()
     muscle = osim.Millard2012EquilibriumMuscle.safeDownCast(model.getMuscles().get(0))
     q = model.getCoordinateSet().get("q")
