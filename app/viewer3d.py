@@ -11,6 +11,9 @@ needed) shows the session whose telemetry came last, in the robot base frame (m)
 It is fed by the session supervisor's telemetry relay (a listener: the newest message is kept, nothing
 queues) and redrawn at most REDRAW_HZ times a second on a thread of its own. The maps and zones come from
 app.store.session_view, the same as the patient view's, again when the telemetry's zones_version changes.
+The scene is built once per session (_Scene: viser's handles); each message then only assigns the handles'
+properties (points, colours, position, visibility), which viser sends as small updates and skips when
+unchanged; the sphere's colours are sent again only when the map or the zones change.
 """
 
 from __future__ import annotations
@@ -93,6 +96,34 @@ class _Session:
         return colours.astype(np.uint8)
 
 
+ARM_SAFE, ARM_UNSAFE = (240, 240, 240), (255, 112, 67)
+ROBOT_GREY = (150, 160, 175)
+
+
+def _segment_colours(colour: tuple[int, int, int], n: int) -> np.ndarray:
+    """(n, 2, 3) uint8: one colour for both ends of n line segments."""
+    return np.broadcast_to(np.array(colour, dtype=np.uint8), (n, 2, 3)).copy()
+
+
+class _Scene:
+    """The session's scene nodes, added once (viser handles); updates assign their properties."""
+
+    def __init__(self, scene: Any, s: _Session, n_robot_segments: int) -> None:
+        shoulder = s.shoulder.p_base_shoulder
+        scene.add_icosphere("/shoulder", radius=0.03, color=(255, 255, 255), position=shoulder)
+        scene.add_label("/label", f"session {s.session_id}", position=shoulder + np.array([0.0, 0.0, 0.4]))
+        self.sphere = scene.add_point_cloud("/strain_sphere", s.sphere, np.zeros_like(s.sphere, dtype=np.uint8),
+                                            point_size=0.012, point_shape="circle", visible=False)  # fmt: skip
+        self.arm = scene.add_line_segments("/arm", np.tile(shoulder, (2, 2, 1)), ARM_SAFE, thickness=0.03,
+                                           visible=False)  # fmt: skip
+        self.reference = scene.add_icosphere("/reference", radius=0.025, color=ARM_UNSAFE, position=shoulder,
+                                             visible=False)  # fmt: skip
+        self.robot = scene.add_line_segments("/robot", np.zeros((n_robot_segments, 2, 3)), ROBOT_GREY,
+                                             thickness=0.06, visible=False)  # fmt: skip
+        self.arm_safe = _segment_colours(ARM_SAFE, 2)
+        self.arm_unsafe = _segment_colours(ARM_UNSAFE, 2)
+
+
 class StrainSphereViewer:
     """The viser view of the robot's active session (see the module docstring). start() / stop()."""
 
@@ -107,6 +138,7 @@ class StrainSphereViewer:
         self._server: Any = None
         self._robot = RobotModel()
         self._session: _Session | None = None
+        self._scene: _Scene | None = None
         self._drawn: tuple[int, Any] | None = None  # (map index, zones version) of the sphere's colours
         self._zones_version: int | None = None
         self.updates = 0
@@ -178,36 +210,38 @@ class StrainSphereViewer:
         if self._session is None or self._session.session_id != session_id or version != self._zones_version:
             self._session = self._load(session_id)  # a new session, or new zones after a threshold change
             self._zones_version, self._drawn = version, None
-            self._draw_static(self._session)
-        s = self._session
-        scene = self._server.scene
-        alpha = m.get("alpha")
-        if alpha is not None and len(alpha) == 3:
-            index = m.get("map_index")
-            if not isinstance(index, int):
-                index = int(np.argmin(np.abs(np.asarray(s.view.ar_deg) - alpha[0])))
-            if self._drawn != (index, version):
-                scene.add_point_cloud("/strain_sphere", s.sphere, s.colours(index), point_size=0.012,
-                                      point_shape="circle")  # fmt: skip
-                self._drawn = (index, version)
-            unsafe = bool(m.get("unsafe", False))
-            elbow = s.elbow(*alpha)
-            R_base_arm, _ = s.shoulder.ee_pose(alpha)
-            wrist = elbow + FOREARM_M * R_base_arm[:, 0]
-            segments = np.array([[s.shoulder.p_base_shoulder, elbow], [elbow, wrist]])
-            scene.add_line_segments("/arm", segments, (255, 112, 67) if unsafe else (240, 240, 240), thickness=0.03)
-            ref = m.get("alpha_ref")
-            scene.add_icosphere("/reference", radius=0.025, color=(255, 112, 67),
-                                position=s.elbow(*ref) if unsafe and ref else elbow, visible=unsafe)  # fmt: skip
-        q = m.get("q")
-        if q is not None and len(q) == 7:
-            points = self._robot.link_points(q)
-            scene.add_line_segments("/robot", np.stack([points[:-1], points[1:]], axis=1), (150, 160, 175),
-                                    thickness=0.06)  # fmt: skip
+            self._scene = self._draw_static(self._session)
+        s, nodes = self._session, self._scene
+        assert nodes is not None
+        with self._server.atomic():  # the message's updates reach the browsers together
+            alpha = m.get("alpha")
+            if alpha is not None and len(alpha) == 3:
+                index = m.get("map_index")
+                if not isinstance(index, int):
+                    index = int(np.argmin(np.abs(np.asarray(s.view.ar_deg) - alpha[0])))
+                if self._drawn != (index, version):  # the sphere's colours: only when the map or zones change
+                    nodes.sphere.colors = s.colours(index)
+                    nodes.sphere.visible = True
+                    self._drawn = (index, version)
+                unsafe = bool(m.get("unsafe", False))
+                elbow = s.elbow(*alpha)
+                R_base_arm, _ = s.shoulder.ee_pose(alpha)
+                wrist = elbow + FOREARM_M * R_base_arm[:, 0]
+                nodes.arm.points = np.array([[s.shoulder.p_base_shoulder, elbow], [elbow, wrist]])
+                nodes.arm.colors = nodes.arm_unsafe if unsafe else nodes.arm_safe
+                nodes.arm.visible = True
+                ref = m.get("alpha_ref")
+                nodes.reference.position = s.elbow(*ref) if unsafe and ref else elbow
+                nodes.reference.visible = unsafe
+            q = m.get("q")
+            if q is not None and len(q) == 7:
+                points = self._robot.link_points(q)
+                nodes.robot.points = np.stack([points[:-1], points[1:]], axis=1)
+                nodes.robot.visible = True
         self.updates += 1
 
-    def _draw_static(self, s: _Session) -> None:
-        scene = self._server.scene
+    def _draw_static(self, s: _Session) -> _Scene:
+        """The session's scene, built once (the nodes of a previous session are replaced: same names)."""
         # new browsers look at the patient's shoulder and the robot from the side, 2 m off
         shoulder = s.shoulder.p_base_shoulder
         middle = 0.5 * (shoulder + np.array([0.0, 0.0, 0.6]))
@@ -215,6 +249,5 @@ class StrainSphereViewer:
         across = across / np.linalg.norm(across) if np.linalg.norm(across) > 1e-9 else np.array([1.0, 0.0, 0.0])
         self._server.initial_camera.look_at = middle
         self._server.initial_camera.position = middle + 1.8 * across + np.array([0.0, 0.0, 0.7])
-        scene.add_icosphere("/shoulder", radius=0.03, color=(255, 255, 255), position=s.shoulder.p_base_shoulder)
-        above = s.shoulder.p_base_shoulder + np.array([0.0, 0.0, 0.4])
-        scene.add_label("/label", f"session {s.session_id}", position=above)
+        n_robot_segments = len(self._robot.link_points(np.zeros(7))) - 1
+        return _Scene(self._server.scene, s, n_robot_segments)

@@ -29,7 +29,7 @@ from typing import Literal, Self
 
 from pydantic import BaseModel, ConfigDict, Field, SecretStr, field_validator, model_validator
 
-from app.cli_common import profiles_dir, web_dir
+from app.core.paths import profiles_dir, web_dir
 
 PLACEHOLDER_SECRETS = frozenset({"changethis", "changeme", "secret", "password", "admin", "cuffguard"})
 MIN_SECRET_CHARS = 32

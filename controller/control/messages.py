@@ -1,7 +1,8 @@
 """Message types of a session: one pydantic model per MCAP channel (its JSON schema is the channel's schema),
 reused by the UDP telemetry, the server and the browser. The control loop builds plain dicts of exactly these
-fields (pydantic construction per tick would cost more than the rest of the tick); tests/test_control_log.py
-validates every logged message against its model, so the two cannot drift apart.
+fields (pydantic construction per tick would cost more than the rest of the tick); tests/test_control_session.py
+(test_logged_messages_match_their_schemas) validates every logged message against its model, so the two cannot
+drift apart.
 
 Units: angles in degrees (shoulder) or radians (joints), lengths in m, forces in N, moments and torques in Nm,
 times in s unless the field name says otherwise (_ns, _us). Frames: "base" is the robot base frame.

@@ -2,8 +2,8 @@
 
 Trilinear interpolation on the map grid, clamped at its edges, like StrainMapSet.strain_at (which uses SciPy's
 RegularGridInterpolator, about 75 us per call: its setup dominates for one point). Written by hand for the
-tick: one 2x2x2 block of the strain array and eight weights, about 6 us. tests/test_control_strain_probe.py
-checks it against StrainMapSet.strain_at.
+tick: one 2x2x2 block of the strain array and eight weights, about 6 us. tests/test_control_units.py
+(test_strain_probe_matches_the_map_interpolation) checks it against StrainMapSet.strain_at.
 """
 
 from __future__ import annotations

@@ -10,7 +10,8 @@ from typing import Any
 from pydantic import ValidationError
 from tqdm import tqdm
 
-from app.cli_common import UsageError, finite_float, profiles_dir
+from app.cli.common import UsageError, finite_float
+from app.core.paths import profiles_dir
 from controller.backends import SCENARIOS
 from controller.control.config import PatientPlacement, SessionConfig
 from controller.control.law import TickResult

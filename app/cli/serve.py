@@ -17,7 +17,7 @@ from typing import Any
 
 from pydantic import ValidationError
 
-from app.cli_common import UsageError
+from app.cli.common import UsageError
 
 
 class RedactTokens(logging.Filter):

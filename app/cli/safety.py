@@ -10,7 +10,8 @@ from pathlib import Path
 
 import numpy as np
 
-from app.cli_common import UsageError, finite_float, profiles_dir
+from app.cli.common import UsageError, finite_float
+from app.core.paths import profiles_dir
 from controller.maps import StrainMapSet
 from controller.zones import ZONE_METHODS
 

@@ -10,7 +10,7 @@ import sys
 from pathlib import Path
 from typing import Any
 
-from app.cli_common import UsageError, finite_float
+from app.cli.common import UsageError, finite_float
 from controller.biomech.options import COMBINE_METHODS, DEFAULT_COMBINE, DEFAULT_EQUILIBRIUM, EQUILIBRIUM_METHODS
 from controller.maps import StrainMapSet
 

@@ -10,6 +10,9 @@
 
 Every command validates its inputs and exits with status 2 and a one-line message on bad input; files are
 written atomically (temp file, then rename), so a failed run leaves nothing half-written.
+
+Modules, one per command group: safety (demo, zones, reference), maps, session, log, serve; common (input
+errors, argument types). `python -m app.cli` runs main (__main__.py), as the `cuffguard` script does.
 """
 
 from __future__ import annotations
@@ -18,17 +21,11 @@ import argparse
 import sys
 from collections.abc import Sequence
 
-from app import cli_log, cli_maps, cli_safety, cli_serve, cli_session
-from app.cli_common import UsageError
+from app.cli import log, maps, safety, serve, session
+from app.cli.common import UsageError
 from controller.errors import ControllerError
 
-COMMAND_GROUPS = (
-    cli_safety,
-    cli_maps,
-    cli_session,
-    cli_log,
-    cli_serve,
-)  # each module registers its commands with add_commands(sub)
+COMMAND_GROUPS = (safety, maps, session, log, serve)  # each module registers its commands with add_commands(sub)
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -51,7 +48,3 @@ def main(argv: Sequence[str] | None = None) -> int:
     except (UsageError, ControllerError, OSError) as exc:
         print(f"cuffguard: error: {exc}", file=sys.stderr)
         return 2
-
-
-if __name__ == "__main__":
-    sys.exit(main())
