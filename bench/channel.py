@@ -68,28 +68,36 @@ def main(argv: list[str] | None = None) -> int:
         "flood (24 forged of 48 kB queued)": _timed(args.repeat // 20, send(big, 3 * telemetry.MAX_PER_POLL), rx.poll),
     }
     plain = _timed(args.repeat, lambda: None, lambda: json.loads(command))
-    # the checks alone (no socket): the per-datagram CPU cost, median of many
+    # the checks alone (no socket), per datagram: the best of batches of 50 (the uncontended CPU cost; the
+    # machine is shared, and a preempted batch says nothing about the checks)
+    # (sealed beforehand with rising counters, so each is checked in full: MAC, not the cheap replay test)
     opener = Opener(key, "command", max_bytes=telemetry.MAX_COMMAND_BYTES)
-    sealed = [sealer.seal(command) for _ in range(args.repeat)]
-    t0 = time.perf_counter()
-    for datagram in sealed:
-        parse_command(opener.open(datagram) or b"")
-    cpu_authentic = (time.perf_counter() - t0) / len(sealed) * 1e6
-    forged_small, forged_big = forger.seal(command), forger.seal(big)
+
+    def best(datagrams: list[bytes], check: Callable[[bytes], object]) -> float:
+        out = []
+        for k in range(0, len(datagrams), 50):
+            batch = datagrams[k : k + 50]
+            t0 = time.perf_counter()
+            for datagram in batch:
+                check(datagram)
+            out.append((time.perf_counter() - t0) / len(batch) * 1e6)
+        return min(out)
+
+    cpu_authentic = best([sealer.seal(command) for _ in range(args.repeat)],
+                         lambda d: parse_command(opener.open(d) or b""))  # fmt: skip
+    cpu_forged = best([forger.seal(command) for _ in range(args.repeat)], opener.open)
+    cpu_forged_big = best([forger.seal(big) for _ in range(200)], opener.open)
     t0 = time.perf_counter()
     for _ in range(args.repeat):
-        opener.open(forged_small)
-    cpu_forged = (time.perf_counter() - t0) / args.repeat * 1e6
-    t0 = time.perf_counter()
-    for _ in range(args.repeat // 4):
-        opener.open(forged_big)
-    cpu_forged_big = (time.perf_counter() - t0) / (args.repeat // 4) * 1e6
+        sealer.seal(command)
+    cpu_seal = (time.perf_counter() - t0) / args.repeat * 1e6
     print(f"{'case':40s} {'median us':>10s} {'max us':>10s}")
     for name, us in cases.items():
         print(f"{name:40s} {statistics.median(us):10.1f} {max(us):10.1f}")
     print(f"{'(json.loads of the command alone)':40s} {statistics.median(plain):10.1f} {max(plain):10.1f}")
-    print(f"checks alone, per datagram: authentic command (MAC + parse) {cpu_authentic:.1f} us, forged 87 B "
-          f"{cpu_forged:.1f} us, forged {len(big) // 1024} kB {cpu_forged_big:.1f} us")  # fmt: skip
+    print(f"checks alone, per datagram (best of batches): authentic command (MAC + parse) "
+          f"{cpu_authentic:.1f} us (sealing one, the sender's side: {cpu_seal:.1f} us mean), forged 87 B {cpu_forged:.1f} us, "
+          f"forged {len(big) // 1024} kB {cpu_forged_big:.1f} us")  # fmt: skip
     rejected = dict(rx.opener.rejected) if rx.opener else {}
     print(f"rejected: {rejected}; accepted: {rx.opener.accepted if rx.opener else 0}")
     rx.close()

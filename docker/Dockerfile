@@ -20,5 +20,6 @@ ENV CUFFGUARD_PROFILES=/opt/cuffguard/profiles \
     CUFFGUARD_DATA=/data
 USER cuffguard
 VOLUME ["/data"]
-EXPOSE 8000 8081
+EXPOSE 8000
+# (the 3D view, viser, listens on 127.0.0.1 only and is served through port 8000, logged in)
 CMD ["cuffguard", "serve"]

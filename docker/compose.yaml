@@ -8,8 +8,7 @@ services:
       context: ..
       dockerfile: docker/Dockerfile
     ports:
-      - "127.0.0.1:8000:8000"
-      - "127.0.0.1:8081:8081"   # the 3D strain-sphere view (viser; it has no login of its own)
+      - "127.0.0.1:8000:8000"   # the 3D view is served through it (viser listens on the container's loopback)
     environment:
       CUFFGUARD_ADMIN_PASSWORD: ${CUFFGUARD_ADMIN_PASSWORD:-}
     volumes:
