@@ -1,13 +1,15 @@
 """Shared fixtures: the BATON reference data (shared/reference/baton), skipped where it is absent.
 
 The product must not need the reference data at run time (a fresh install has no ../shared), so every
-test that uses it skips with a message saying where it looked.
+test that uses it skips with a message saying where it looked; with CUFFGUARD_REQUIRE_REFERENCE=1 (CI, .ci/run)
+it fails instead, so that CI never passes by skipping the validation against the reference data.
 """
 
 from __future__ import annotations
 
 import os
 from pathlib import Path
+from typing import NoReturn
 
 import pytest
 from hypothesis import settings
@@ -24,11 +26,18 @@ BATON_DIR = Path(__file__).resolve().parents[2] / "shared" / "reference" / "bato
 TSM_MODEL = Path(__file__).resolve().parents[2] / "shared" / "reference" / "tsm" / "ThoracoscapularShoulderModel.osim"
 
 
+def _reference_missing(message: str) -> NoReturn:
+    """Skip, or fail where the reference data is required (CUFFGUARD_REQUIRE_REFERENCE=1)."""
+    if os.environ.get("CUFFGUARD_REQUIRE_REFERENCE") == "1":
+        pytest.fail(f"{message}; CUFFGUARD_REQUIRE_REFERENCE=1 requires it")
+    pytest.skip(message)
+
+
 @pytest.fixture(scope="session")
 def baton_dir() -> Path:
     """The BATON reference folder (README.md, strain_maps/, models/)."""
     if not (BATON_DIR / "strain_maps").is_dir():
-        pytest.skip(f"BATON reference data not found at {BATON_DIR} (shared/reference/baton is optional)")
+        _reference_missing(f"BATON reference data not found at {BATON_DIR} (shared/reference/baton is optional)")
     return BATON_DIR
 
 
@@ -36,7 +45,7 @@ def baton_dir() -> Path:
 def tsm_model() -> Path:
     """The generic Thoracoscapular Shoulder Model (.osim) the built-in model is derived from."""
     if not TSM_MODEL.is_file():
-        pytest.skip(f"generic Thoracoscapular model not found at {TSM_MODEL} (shared/reference/tsm is optional)")
+        _reference_missing(f"generic Thoracoscapular model not found at {TSM_MODEL} (shared/reference/tsm is optional)")
     return TSM_MODEL
 
 

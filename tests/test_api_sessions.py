@@ -77,13 +77,25 @@ def test_live_telemetry_of_a_real_time_session(api: httpx.Client, server: Server
     assert FIELDS <= set(messages[0]) and len(messages[0]["alpha"]) == 3 and messages[0]["state"] == "running"
     assert (len(messages) - 1) / (messages[-1]["t"] - messages[0]["t"]) >= 30  # per second of session
     assert (len(messages) - 1) / wall >= 30  # and of wall time (real time)
-    other = api.post("/api/sessions", json=DEMO).json()
-    busy = api.post(f"/api/sessions/{other['id']}/start")
-    if api.get(f"/api/sessions/{sid}").json()["status"] == "running":
-        assert busy.status_code == 409 and "robot" in busy.json()["detail"]  # one active session per robot
     api.post(f"/api/sessions/{sid}/stop")
     done = wait_status(api, sid, ("finished", "failed", "safe_state"))
     assert done["status"] in ("finished", "safe_state") and done["exit_code"] in (0, 3), done
+
+
+def test_one_active_session_per_robot(api: httpx.Client, server: ServerProcess) -> None:
+    """While a session runs, no other starts on its robot; once it has ended, one can. The running session is
+    simulated (no deadlines, 600 s), so it is surely still running when the second one is started."""
+    first = api.post("/api/sessions", json={**DEMO, "realtime": False, "duration_s": 600.0}).json()
+    started = api.post(f"/api/sessions/{first['id']}/start")
+    assert started.status_code == 200 and started.json()["status"] == "running", started.text
+    other = api.post("/api/sessions", json={**DEMO, "realtime": False, "duration_s": 1.0}).json()
+    busy = api.post(f"/api/sessions/{other['id']}/start")
+    assert busy.status_code == 409 and "robot" in busy.json()["detail"]
+    assert api.get(f"/api/sessions/{first['id']}").json()["status"] == "running"  # it was busy, not ended
+    api.post(f"/api/sessions/{first['id']}/stop")
+    wait_status(api, first["id"], ("finished", "failed", "safe_state"))
+    assert api.post(f"/api/sessions/{other['id']}/start").json()["status"] == "running"
+    assert wait_status(api, other["id"], ("finished", "failed", "safe_state"))["status"] == "finished"
 
 
 def test_pause_resume_stop_log_and_summary(api: httpx.Client, server: ServerProcess) -> None:

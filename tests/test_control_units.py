@@ -126,37 +126,6 @@ def test_commands_through_an_inherited_socket_wait_until_the_receiver_exists() -
         CommandReceiver(None, fd=tcp.fileno(), key=KEY)
 
 
-SCHEDULING_PROBE = """
-import json, os, subprocess, sys
-from controller.control.scheduling import enter_realtime, leave_realtime
-got = enter_realtime(int(sys.argv[1]))
-policy = os.sched_getscheduler(0)
-child = subprocess.run([sys.executable, "-c", "import os; print(os.sched_getscheduler(0))"],
-                       capture_output=True, text=True, check=True).stdout.strip()
-leave_realtime()
-print(json.dumps([got, policy, int(child), os.sched_getscheduler(0)]))
-"""
-
-
-@pytest.mark.parametrize("priority", [0, 50])
-def test_real_time_scheduling_of_the_loop_and_normal_children(priority: int) -> None:
-    import json
-    import os
-    import subprocess
-    import sys
-
-    out = subprocess.run([sys.executable, "-c", SCHEDULING_PROBE, str(priority)], capture_output=True, text=True,
-                         check=True, cwd=Path(__file__).resolve().parents[1]).stdout  # fmt: skip
-    got, policy, child, after = json.loads(out)
-    if priority == 0:
-        assert got == "normal (real-time priority off)" and policy == os.SCHED_OTHER
-    elif got.startswith("normal (no permission"):  # without CAP_SYS_NICE: it says so and goes on
-        assert policy == os.SCHED_OTHER
-    else:
-        assert got == "SCHED_FIFO 50" and policy == os.SCHED_FIFO | os.SCHED_RESET_ON_FORK
-    assert child == os.SCHED_OTHER and after == os.SCHED_OTHER  # what it starts, and itself afterwards
-
-
 def test_placement_takes_exactly_its_fields() -> None:
     """PatientPlacement forbids unknown fields (a field the controller should use is never dropped silently);
     from_profile picks its own fields out of a profile file, which has the clinic's fields too."""

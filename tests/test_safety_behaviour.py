@@ -48,6 +48,7 @@ import controller.backends.mujoco_backend as mujoco_backend
 from controller.backends.patient import arm_gravity_wrench, arm_segments
 from controller.backends.scenarios import Scenario, get_scenario
 from controller.control import telemetry
+from controller.control.channel import new_key
 from controller.control.config import PatientPlacement, SessionConfig
 from controller.control.law import SafetyController
 from controller.control.log_reader import read_log
@@ -592,20 +593,11 @@ def test_a_kill_loses_at_most_the_last_quarter_second_of_the_log(tmp_path: Path,
 # Telemetry never blocks: a listener that is bound but never reads
 
 
-def _telemetry_key() -> dict[str, Any]:
-    """The session key, where telemetry is authenticated (controller.control.channel, which lands concurrently)."""
-    try:
-        from controller.control.channel import new_key  # type: ignore[import-not-found, unused-ignore]
-    except ImportError:
-        return {}
-    return {"key": new_key()}
-
-
 def test_telemetry_to_a_listener_that_never_reads_never_blocks() -> None:
     listener = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
     listener.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, 4096)  # full after a couple of messages
     listener.bind(("127.0.0.1", 0))
-    pub = TelemetryPublisher(listener.getsockname(), rate_hz=50.0, **_telemetry_key())
+    pub = TelemetryPublisher(listener.getsockname(), rate_hz=50.0, key=new_key())
     durations = []
     try:
         for k in range(30000):  # 60 s at 500 Hz: 3000 messages of 4 kB, far beyond the listener's buffer
@@ -621,3 +613,73 @@ def test_telemetry_to_a_listener_that_never_reads_never_blocks() -> None:
     # a call that waited for the reader would never return; one that returns at once takes microseconds. The
     # bound: the median well under 1 % of the 2 ms tick, and the total under 2 % of the 60 s of session time.
     assert float(np.median(durations)) < 20e-6 and sum(durations) < 1.2, (np.median(durations), sum(durations))
+
+
+def test_unsafe_on_either_adjacent_map_is_unsafe() -> None:
+    """High stiffness when the pose is in a zone on either adjacent map with weight (thesis II.C), whichever."""
+    e = Ellipse.from_axes([60.0, 40.0], 8.0, 4.0, 0.0)
+    grid: dict[str, Any] = {"pe": np.arange(-20.0, 157.0, 4.0), "se": np.arange(0.0, 141.0, 4.0), "threshold": 2.4,
+                            "method": "mvee"}  # fmt: skip
+    for per_map, ar in (((e,), ()), ((), (e,))):
+        field = SafetyField(ZoneSet(ar=np.array([-4.0, 0.0]), zones=(per_map, ar), **grid))
+        r = field.reference([-1.0, 60.0, 40.0])  # weights 0.25 and 0.75
+        assert r.unsafe and [m.unsafe for m in r.maps] == [bool(per_map), bool(ar)]
+
+
+def test_missing_reference_data_fails_where_it_is_required(monkeypatch: pytest.MonkeyPatch) -> None:
+    """CUFFGUARD_REQUIRE_REFERENCE=1 (CI): a test that needs ../shared/reference fails instead of skipping."""
+    from conftest import _reference_missing  # type: ignore[import-not-found, unused-ignore]
+
+    monkeypatch.setenv("CUFFGUARD_REQUIRE_REFERENCE", "1")
+    with pytest.raises(pytest.fail.Exception, match="requires it"):
+        _reference_missing("not found")
+    monkeypatch.delenv("CUFFGUARD_REQUIRE_REFERENCE")
+    with pytest.raises(pytest.skip.Exception, match="not found"):
+        _reference_missing("not found")
+
+
+# ---------------------------------------------------------------------------------------------------------------
+# Real-time scheduling: each condition its own test (tests/test_control_units.py had one test with branches)
+
+SCHEDULING_PROBE = """
+import json, os, subprocess, sys
+from controller.control.scheduling import enter_realtime, leave_realtime
+if sys.argv[2] == "deny":  # as without CAP_SYS_NICE or an rtprio limit
+    def refuse(*args):
+        raise PermissionError(1, "Operation not permitted")
+    os.sched_setscheduler = refuse
+got = enter_realtime(int(sys.argv[1]))
+policy = os.sched_getscheduler(0)
+child = subprocess.run([sys.executable, "-c", "import os; print(os.sched_getscheduler(0))"],
+                       capture_output=True, text=True, check=True).stdout.strip()
+leave_realtime()
+print(json.dumps([got, policy, int(child), os.sched_getscheduler(0)]))
+"""
+
+
+def _scheduling(priority: int, permission: str = "as is") -> list[Any]:
+    out = subprocess.run([sys.executable, "-c", SCHEDULING_PROBE, str(priority), permission], capture_output=True,
+                         text=True, check=True, cwd=REPO).stdout  # fmt: skip
+    return list(json.loads(out))
+
+
+def _fifo_permitted() -> bool:
+    probe = "import os; os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(1))"
+    return subprocess.run([sys.executable, "-c", probe], capture_output=True).returncode == 0
+
+
+def test_real_time_priority_zero_is_normal_scheduling() -> None:
+    assert _scheduling(0) == ["normal (real-time priority off)", os.SCHED_OTHER, os.SCHED_OTHER, os.SCHED_OTHER]
+
+
+@pytest.mark.skipif(not _fifo_permitted(), reason="SCHED_FIFO is not permitted here (needs CAP_SYS_NICE or rtprio)")
+def test_real_time_loop_runs_under_sched_fifo_and_its_children_normally() -> None:
+    got, policy, child, after = _scheduling(50)
+    assert got == "SCHED_FIFO 50" and policy == os.SCHED_FIFO | os.SCHED_RESET_ON_FORK
+    assert child == os.SCHED_OTHER and after == os.SCHED_OTHER  # what it starts, and itself afterwards
+
+
+def test_without_permission_the_loop_says_so_and_runs_normally() -> None:
+    got, policy, child, after = _scheduling(50, "deny")
+    assert got.startswith("normal (no permission for SCHED_FIFO") and policy == os.SCHED_OTHER
+    assert child == os.SCHED_OTHER and after == os.SCHED_OTHER
