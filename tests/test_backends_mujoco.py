@@ -106,7 +106,7 @@ def test_bad_commands_are_refused_and_the_last_one_stays(tau: object, match: str
 
 
 def test_bad_configuration_is_refused() -> None:
-    with pytest.raises(BackendError, match="valid scenarios: exp1, exp2, exp3, explore, passive"):
+    with pytest.raises(BackendError, match=r"valid scenarios: flexion, .*exp1, exp2, exp3, explore, passive"):
         make("walk")
     with pytest.raises(BackendError, match="rate_hz"):
         make(rate_hz=10.0)

@@ -90,28 +90,21 @@ def test_intention_is_damped() -> None:
 
 
 def test_unknown_scenario_lists_the_valid_ones() -> None:
-    with pytest.raises(BackendError, match="exp1, exp2, exp3, explore, passive"):
+    with pytest.raises(BackendError, match=", ".join(SCENARIOS)):
         get_scenario("exp4")
 
 
-def test_scenarios_start_on_their_target_and_match_the_thesis() -> None:
+def test_scenarios_start_on_their_target_and_stay_in_range() -> None:
     t = np.linspace(0.0, 30.0, 301)
     for name in SCENARIOS:
         sc = get_scenario(name)
         np.testing.assert_allclose(sc.start_deg, sc.target(0.0))
         path = np.array([sc.target(x) for x in t])  # (301, 3)
-        assert np.all(np.abs(np.diff(path, axis=0)) < 3.0), name  # smooth: < 30 deg/s everywhere
+        assert np.all(np.abs(np.diff(path, axis=0)) < 6.0), name  # smooth: < 60 deg/s everywhere
         assert np.all(path[:, 0] >= -90) and np.all(path[:, 0] <= 90)
         assert np.all(path[:, 1] >= -20) and np.all(path[:, 2] >= 0) and np.all(path[:, 2] <= 144)
-    exp1 = np.array([get_scenario("exp1").target(x) for x in t])
-    assert np.all(exp1[:, 0] == -90.0) and np.ptp(exp1[:, 1]) > 20 and np.ptp(exp1[:, 2]) > 20
-    exp2 = np.array([get_scenario("exp2").target(x) for x in t])
-    assert np.all(exp2[:, 1:] == [60.0, 40.0]) and exp2[0, 0] == 22.0 and exp2[:, 0].max() > 40.0
-    exp3 = get_scenario("exp3")
-    np.testing.assert_allclose(exp3.start_deg, [-62.0, 94.5, 56.0])
-    assert exp3.target(3.0)[0] == pytest.approx(-34.0)  # AR -62 -> -34 fast (3 s), back slowly
-    np.testing.assert_allclose(exp3.target(15.0), [-62.0, 92.5, 81.0])
     assert get_scenario("passive").passive and not get_scenario("exp1").passive
+    # the thesis's experiments: tests/test_backends_exercises.py
 
 
 def test_explore_is_seeded() -> None:

@@ -19,6 +19,7 @@ import numpy as np
 
 from controller.backends.base import RobotState
 from controller.backends.patient import PASSIVE, Intention, arm_segments
+from controller.backends.patient_drive import PatientDrive, Persistence
 from controller.backends.scenarios import get_scenario
 from controller.backends.scene import ARM_JOINTS, SceneSpec, physics_substeps, scene_xml
 from controller.errors import BackendError, KinematicsError
@@ -38,7 +39,9 @@ class MujocoBackend:
 
     R_base_shoulder (3, 3), p_base_shoulder (3,) m, upper_arm_length_m, body_mass_kg: the patient
     profile; scenario: one of scenarios.SCENARIOS; rate_hz: control rate (50..2000); realtime: sleep to
-    the wall clock in step(); seed: for 'explore'. BackendError on bad input, RobotError if unreachable.
+    the wall clock in step(); seed: varies the scenario; intention: the patient's pull and effort bound
+    (tau_max, Nm; default patient.Intention()); persistence: how long they push when held before giving up
+    (patient_drive.Persistence). BackendError on bad input, RobotError if unreachable.
     """
 
     def __init__(
@@ -53,6 +56,7 @@ class MujocoBackend:
         seed: int = 0,
         brace: BraceMount = DEFAULT_BRACE,
         intention: Intention | None = None,
+        persistence: Persistence | None = None,
     ) -> None:
         rate = float(rate_hz)
         if not (math.isfinite(rate) and MIN_RATE_HZ <= rate <= MAX_RATE_HZ):
@@ -64,6 +68,7 @@ class MujocoBackend:
         except KinematicsError as exc:
             raise BackendError(f"bad shoulder placement: {exc}") from exc
         self._intention = PASSIVE if self._scenario.passive else (intention or Intention())
+        self._persistence = persistence or Persistence()
         self._dt = 1.0 / rate
         self._n_sub = physics_substeps(self._dt)
         self._robot = RobotModel(brace)
@@ -117,6 +122,8 @@ class MujocoBackend:
         self._closed = False
         self._wall0 = time.perf_counter()
         self._steps = 0
+        sc = self._scenario
+        self._drive = PatientDrive(sc.start_deg, sc.moves, self._intention, self._persistence) if sc.moves else None
 
     # --- Backend -----------------------------------------------------------------------------------
     @property
@@ -158,7 +165,10 @@ class MujocoBackend:
         if self._steps == 0:
             self._wall0 = time.perf_counter()  # real time runs from the first step, not from construction
         alpha, dalpha = self._alpha()
-        self._tau_patient = self._intention.torque(alpha, dalpha, self._scenario.target(self._t))
+        if self._drive is not None:
+            self._tau_patient = self._drive.torque(self._t, self._dt, alpha, dalpha)
+        else:
+            self._tau_patient = self._intention.torque(alpha, dalpha, self._scenario.target(self._t))
         d.qfrc_applied[self._arm_vadr] = self._tau_patient[list(_QPOS_FROM_ALPHA)]
         d.ctrl[:] = self._tau_cmd
         for _ in range(self._n_sub):
@@ -207,7 +217,8 @@ class MujocoBackend:
     def truth(self) -> dict[str, Any]:
         """The simulation's ground truth for logs and tests.
 
-        t s; alpha_deg (3,) and dalpha_deg_s (3,) [AR, PE, SE]; target_deg (3,); tau_patient_Nm (3,)
+        t s; alpha_deg (3,) and dalpha_deg_s (3,) [AR, PE, SE]; target_deg (3,), the patient's goal of the
+        moment; gave_up: the moves they abandoned because they were held; tau_patient_Nm (3,)
         [AR, PE, SE] applied during the last step; coupling_error_m and coupling_error_rad between the
         brace's arm frame and the patient's elbow frame; coupling_force_N (3,) in {base}, the force of
         the brace on the arm.
@@ -221,7 +232,8 @@ class MujocoBackend:
             "t": self._t,
             "alpha_deg": alpha,
             "dalpha_deg_s": dalpha,
-            "target_deg": self._scenario.target(self._t),
+            "target_deg": self._drive.goal_deg.copy() if self._drive else self._scenario.target(self._t),
+            "gave_up": self._drive.gave_up if self._drive else 0,
             "tau_patient_Nm": self._tau_patient.copy(),
             "coupling_error_m": float(np.linalg.norm(p_err)),
             "coupling_error_rad": float(np.linalg.norm(log_so3(R_elbow.T @ R_arm))),

@@ -18,6 +18,7 @@ from mcap.exceptions import McapError
 from mcap.records import Attachment, Channel, Footer, Message, Metadata
 from mcap.stream_reader import StreamReader
 
+from controller.control.guidance_metrics import guidance_figures
 from controller.errors import ControllerError
 
 _DECODER = msgspec.json.Decoder()
@@ -81,7 +82,8 @@ def read_log(path: str | Path) -> SessionLogData:
 
 def summarize(data: SessionLogData) -> dict[str, Any]:
     """The session in figures: duration, ticks, deadline misses, time in unsafe zones, maximum strain, maximum
-    guiding shoulder torques, range of motion covered, safe-state entries."""
+    guiding shoulder torques, range of motion covered, safe-state entries, and the guidance: zone entries and
+    exits, time guided, depth past the safe reference, guiding torque (guidance_metrics.GuidanceFigures)."""
     t = data.times_s("/safety")
     unsafe = np.array([m["unsafe"] for _, m in data.messages.get("/safety", [])], dtype=bool)
     dt = np.diff(t, append=t[-1] + (np.median(np.diff(t)) if len(t) > 1 else 0.0)) if len(t) else np.zeros(0)
@@ -91,6 +93,9 @@ def summarize(data: SessionLogData) -> dict[str, Any]:
     timing = data.messages.get("/timing", [])
     events = [m for _, m in data.messages.get("/events", [])]
     names = ("AR", "PE", "SE")
+    raw = data.field("/shoulder/angles", "reference_raw")
+    n = min(len(t), len(angles), len(tau))
+    guidance = guidance_figures(t[:n], unsafe[:n], angles[:n], raw[:n], tau[:n]).as_dict()
     session = data.metadata.get("session", {})
     return {
         "file": str(data.path),
@@ -114,4 +119,5 @@ def summarize(data: SessionLogData) -> dict[str, Any]:
         },
         "safe_state_entries": [e["reason"] for e in events if e["kind"] == "safe_state"],
         "stop_reason": next((e["reason"] for e in reversed(events) if e["kind"] == "stop"), ""),
+        "guidance": guidance,
     }
