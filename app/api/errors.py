@@ -1,14 +1,18 @@
 """Domain errors (app.core.errors) translated to HTTP responses, here and only here.
 
 A 422 from the service has FastAPI's validation shape, {"detail": [{"loc": [...], "msg": ..., "type": ...}]},
-so clients read every 422 the same way, with the field named in loc and in msg.
+so clients read every 422 the same way, with the field named in loc and in msg. A JSON body with NaN, Infinity
+or a lone surrogate gets one too, naming the field, before any route sees it, and no 422 echoes a password or
+fails to serialise what it echoes (app.api.json_guard).
 """
 
 from __future__ import annotations
 
 from fastapi import FastAPI, Request
+from fastapi.exceptions import RequestValidationError
 from fastapi.responses import JSONResponse
 
+from app.api.json_guard import JsonGuard, validation_error_handler
 from app.core import errors
 
 STATUS = {
@@ -42,3 +46,5 @@ async def service_error_handler(request: Request, exc: Exception) -> JSONRespons
 
 def install(app: FastAPI) -> None:
     app.add_exception_handler(errors.ServiceError, service_error_handler)
+    app.add_exception_handler(RequestValidationError, validation_error_handler)
+    app.add_middleware(JsonGuard)

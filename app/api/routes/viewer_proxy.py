@@ -15,17 +15,17 @@ from __future__ import annotations
 
 import asyncio
 import contextlib
-from typing import Any
+from typing import Annotated, Any
 
 import httpx
-from fastapi import APIRouter, Request, WebSocket
+from fastapi import APIRouter, Depends, Request, WebSocket
 from fastapi.concurrency import run_in_threadpool
 from fastapi.responses import RedirectResponse, Response
 from websockets.asyncio.client import connect as ws_connect
 from websockets.exceptions import ConnectionClosed
 
 from app.api.context import AppContext
-from app.api.deps import MAX_ID, user_from_token
+from app.api.deps import MAX_ID, ContextDep, DbDep, user_from_token
 from app.api.routes.sessions import readable
 from app.core.errors import Conflict, NotFound, ServiceError
 
@@ -48,10 +48,11 @@ def _token(headers: Any, query: Any, cookies: Any) -> tuple[str | None, bool]:
 
 def _authorize(context: AppContext, viewer: Any, token: str | None, session_id: int) -> int:
     """The viewer's port, if the token's user may read session_id and the 3D view shows it (or nothing yet)."""
-    if not 1 <= session_id <= MAX_ID:
-        raise NotFound(f"no session {session_id}", field="session_id")
     with context.sessions() as db:
-        readable(db, session_id, user_from_token(context, db, token))
+        user = user_from_token(context, db, token)
+        if not 1 <= session_id <= MAX_ID:
+            raise NotFound(f"no session {session_id}", field="session_id")
+        readable(db, session_id, user)
     if viewer is None or viewer.port is None:
         raise Conflict("the server runs without the 3D view")
     shown = viewer.status()["session_id"]
@@ -71,16 +72,26 @@ def viewer_root(session_id: int, request: Request) -> RedirectResponse:
     return RedirectResponse(f"{_viewer_path(session_id)}/{query}", status_code=307)
 
 
+def _page_token(request: Request, context: ContextDep, db: DbDep) -> tuple[str, bool]:
+    """(the request's token, whether it came in the query): authenticated before the path is even parsed."""
+    token, in_query = _token(request.headers, request.query_params, request.cookies)
+    user_from_token(context, db, token)
+    assert token is not None
+    return token, in_query
+
+
 @router.get(
     "/{session_id}/viewer/{path:path}",
     responses={200: {"description": "viser's page or one of its files"}, 401: {}, 403: {}, 409: {}},
 )
-async def viewer_page(session_id: int, path: str, request: Request) -> Response:
+async def viewer_page(
+    session_id: int, path: str, request: Request, auth: Annotated[tuple[str, bool], Depends(_page_token)]
+) -> Response:
     """The 3D strain-sphere view of the session (viser's web client), for a user who may read the session, while
     the view shows it (409 otherwise). The bearer token as a header, or ?token= (then kept in a cookie for this
     path, so that the page's WebSocket is authenticated too)."""
     context: AppContext = request.app.state.context
-    token, in_query = _token(request.headers, request.query_params, request.cookies)
+    token, in_query = auth
     viewer = getattr(request.app.state, "viewer", None)
     port = await run_in_threadpool(_authorize, context, viewer, token, session_id)
     async with httpx.AsyncClient(timeout=10.0) as client:
