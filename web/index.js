@@ -389,6 +389,16 @@ async function downloadFile(path, name) {
 
 const download = (sessionId) => downloadFile(`/api/sessions/${sessionId}/log`, `cuffguard-session-${sessionId}.mcap`);
 
+// The guidance in one line (the log's summary "guidance", controller/control/guidance_metrics.py).
+function guidanceLine(g) {
+  if (!g) return "guidance: (not in this log's summary)";
+  if (!g.entries) return "guidance: no zone entered";
+  const exit = g.first_exit_s === null ? "not out by the end" : `guided out at ${g.first_exit_s.toFixed(2)} s`;
+  return `guidance: ${g.entries} zone entries, ${g.exits} guided exits (first entry at ${g.first_entry_s.toFixed(2)} s, ` +
+    `${exit}); guided ${g.time_guided_s.toFixed(1)} s; deepest ${g.deepest_deg.toFixed(1)} deg past the safe reference; ` +
+    `guiding torque up to ${g.peak_torque_nm.toFixed(1)} Nm`;
+}
+
 async function showSummary(sessionId) {
   const s = await api(`/api/sessions/${sessionId}/summary`);
   const torque = Object.entries(s.max_shoulder_torque_nm).map(([k, v]) => `${k} ${v.toFixed(2)}`).join(", ");
@@ -400,6 +410,7 @@ async function showSummary(sessionId) {
       `${s.deadline_misses} deadline misses, scheduling ${s.scheduling || "?"}`,
     `unsafe ${(100 * s.fraction_unsafe).toFixed(1)} % of the time (${s.time_unsafe_s.toFixed(1)} s); ` +
       `highest strain ${s.max_strain_percent.toFixed(2)} %`,
+    guidanceLine(s.guidance),
     `largest shoulder torques (Nm): ${torque}`,
     `range of motion covered (deg): ${rom}`,
     `safe-state entries: ${s.safe_state_entries.length ? s.safe_state_entries.join("; ") : "none"}; ` +

@@ -84,6 +84,7 @@ def _demo_session(patient: dict[str, object], maps_path: Path, threshold: float,
     """A short exp3 session of the demo patient in the MuJoCo stand-in (simulated faster than real time)."""
     from app.log_figure import plot_session
     from controller.control.config import PatientPlacement, SessionConfig
+    from controller.control.guidance_metrics import describe
     from controller.control.log_reader import read_log, summarize
     from controller.control.session import run_session
 
@@ -107,6 +108,7 @@ def _demo_session(patient: dict[str, object], maps_path: Path, threshold: float,
         f"{outcome.ticks} ticks, ended by {outcome.reason}; unsafe {100 * s['fraction_unsafe']:.0f} % of the time; "
         f"max strain {s['max_strain_percent']:.2f} %"
     )
+    print(describe(s["guidance"]))
     print(f"wrote {log_path} and session-exp3.png (cuffguard log summary {log_path})")
 
 

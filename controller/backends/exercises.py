@@ -26,7 +26,7 @@ at the demo placement, docs/robot.md: PE about 20..130, SE 0..100). The sign of 
     exp2          thesis III.C: PE, SE held at [60, 40] (fixed_position); AR explored from 22: out to +66, back
                   through 22 to -30, and back to 22
     exp3          thesis III.D, like Fig. 10: from [-62, 94.5, 56] AR quickly to -34 (2.5 s) while PE rises to
-                  108, slowly back to -62 while SE rises to 81 (PE 92.5), then on to AR -14 at [80, 30] and back
+                  102, slowly back to -62 while SE rises to 81 (PE 88), then on to AR -14 at [80, 30] and back
 """
 
 from __future__ import annotations
@@ -122,8 +122,8 @@ EXERCISES: dict[str, Exercise] = {
     "exp3": Exercise(
         (-62.0, 94.5, 56.0),
         (
-            _m(-34.0, 108.0, 60.0, 2.5, 0.5),
-            _m(-62.0, 92.5, 81.0, 8.0, 1.0),
+            _m(-34.0, 102.0, 60.0, 2.5, 0.5),
+            _m(-62.0, 88.0, 81.0, 6.0, 1.0),
             _m(-14.0, 80.0, 30.0, 5.0, 1.0),
             _m(-62.0, 94.5, 56.0, 5.0, 1.0),
         ),

@@ -6,7 +6,7 @@ minimum-jerk path over the move's duration (exercises.Move), then rests there. O
 `reach_tol_deg`) the patient stays hold_s and goes on with the next move.
 
 When something keeps them from the goal (the robot's guidance), they push: from the moment their own path has
-arrived and they have not, while they approach it slower than `stall_deg_s`, their effort rises over `ramp_s` to
+arrived and they have not (farther than reach_tol_deg from the goal), their effort rises over `ramp_s` to
 `push_nm` (never above the bound tau_max), straight at the goal; after `persist_s` of that they give up and go on
 with the next move, from where they are. Distances are Euclidean over [AR, PE, SE] in degrees; torques [tau_AR, tau_PE,
 tau_SE] in Nm.
@@ -30,14 +30,12 @@ EFFORT_MAX_NM = 15.0  # the most a simulated patient pulls or pushes with (norm 
 class Persistence(NamedTuple):
     """How the patient behaves when held: push_nm, the effort they push with (Nm, capped at the intention's
     tau_max; 6 Nm: a patient asked to go as far as is comfortable pushes gently); persist_s (s) pushing before
-    giving up; ramp_s (s) to reach push_nm; reach_tol_deg: close enough to a goal; stall_deg_s: approaching
-    slower than this is being held."""
+    giving up; ramp_s (s) to reach push_nm; reach_tol_deg: close enough to a goal."""
 
     push_nm: float = 6.0
     persist_s: float = 3.0
     ramp_s: float = 0.5
     reach_tol_deg: float = 3.0
-    stall_deg_s: float = 2.0
 
 
 class PatientDrive:
@@ -64,7 +62,6 @@ class PatientDrive:
         self._t_move = 0.0  # when the current move began, s
         self._t_reached: float | None = None
         self._held_s = 0.0
-        self._last_dist: float | None = None
         self.gave_up = 0  # moves abandoned because the patient was held
         self.goal_deg = self._from.copy()
 
@@ -76,7 +73,7 @@ class PatientDrive:
     def _next(self, t: float, alpha: np.ndarray) -> None:
         self._index += 1
         self._from = alpha.copy()
-        self._t_move, self._t_reached, self._held_s, self._last_dist = t, None, 0.0, None
+        self._t_move, self._t_reached, self._held_s = t, None, 0.0
 
     def torque(self, t: float, dt: float, alpha_deg: np.ndarray, dalpha_deg_s: np.ndarray) -> np.ndarray:
         """[tau_AR, tau_PE, tau_SE] (3,) Nm at t s (control period dt s), the patient at alpha, dalpha (deg, deg/s)."""
@@ -95,9 +92,8 @@ class PatientDrive:
             if t - self._t_reached >= move.hold_s:
                 self._next(t, alpha)
             return tau
-        if s >= 1.0:  # their own path has arrived, they have not
-            approaching = self._last_dist is not None and (self._last_dist - dist) / dt >= self._p.stall_deg_s
-            self._held_s = 0.0 if approaching else self._held_s + dt
+        if s >= 1.0:  # their own path has arrived, they have not: held (or slow)
+            self._held_s += dt
             if self._held_s > 0.0:
                 push = min(self._p.push_nm, self._intention.tau_max)
                 level = push * min(1.0, self._held_s / self._p.ramp_s)
@@ -108,5 +104,4 @@ class PatientDrive:
             if self._held_s >= self._p.persist_s + self._p.ramp_s:
                 self.gave_up += 1
                 self._next(t, alpha)
-        self._last_dist = dist
         return tau

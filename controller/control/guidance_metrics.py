@@ -16,7 +16,7 @@ From a session's per-tick arrays (the log's /safety, /shoulder/angles and /shoul
 
 from __future__ import annotations
 
-from typing import NamedTuple
+from typing import Any, NamedTuple
 
 import numpy as np
 
@@ -91,4 +91,21 @@ def guidance_figures(
         deepest_map_deg=deepest_map,
         peak_torque_nm=float(norm.max()),
         max_torque_step_nm=float(step.max()),
+    )
+
+
+def describe(figures: dict[str, object]) -> str:
+    """One line for people, from GuidanceFigures.as_dict() (a summary's "guidance")."""
+    g: dict[str, Any] = dict(figures)
+    if not g["entries"]:
+        return "guidance: no zone entered"
+    first = f"first entry at {g['first_entry_s']:.2f} s" + (
+        f", out again at {g['first_exit_s']:.2f} s" if g["first_exit_s"] is not None else ", not out by the end"
+    )
+    longest = f"; longest return to safe {g['max_return_s']:.2f} s" if g["max_return_s"] is not None else ""
+    return (
+        f"guidance: {g['entries']} zone entries, {g['exits']} guided exits ({first}); "
+        f"guided {g['time_guided_s']:.2f} s; "
+        f"deepest {g['deepest_deg']:.2f} deg past the safe reference ({g['deepest_map_deg']:.2f} deg on the map); "
+        f"guiding torque up to {g['peak_torque_nm']:.2f} Nm, at most {g['max_torque_step_nm']:.3f} Nm per tick{longest}"
     )
