@@ -76,3 +76,34 @@ def _pid(server: ServerProcess, session_id: int) -> int:
     with sqlite3.connect(server.data_dir / "cuffguard.sqlite3") as db:
         (pid,) = db.execute("SELECT pid FROM sessions WHERE id = ?", (session_id,)).fetchone()
     return int(pid)
+
+
+def test_a_stop_crowded_out_by_a_flood_is_followed_by_sigterm(api: httpx.Client, server: ServerProcess) -> None:
+    """A flood cannot forge a command but can crowd one out: with the control process's socket full of forged
+    datagrams (the process frozen for a moment, so they pile up), the server's stop datagram is dropped by the
+    kernel. The telemetry that follows never acknowledges it, so the server sends SIGTERM: the session ends
+    through the same hold, not after its 600 s."""
+    import os
+    import signal
+    import time
+
+    sid = api.post("/api/sessions", json=FAST).json()["id"]
+    with connect(live_url(server, sid, token_of(api)), open_timeout=10) as ws:
+        assert api.post(f"/api/sessions/{sid}/start").json()["status"] == "running"
+        json.loads(ws.recv(timeout=60))
+        config = json.loads((server.data_dir / "sessions" / f"{sid}.json").read_text())
+        pid = _pid(server, sid)
+        os.kill(pid, signal.SIGSTOP)
+        try:
+            with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as attacker:
+                # large datagrams, then ever smaller ones into what room is left: its receive buffer full
+                for size, count in ((60_000, 64), (8000, 64), (1000, 256), (100, 1000), (1, 4000)):
+                    for _ in range(count):
+                        attacker.sendto(b"x" * size, ("127.0.0.1", config["command_port"]))
+            assert api.post(f"/api/sessions/{sid}/stop").json()["status"] == "stopping"  # dropped: the socket is full
+            time.sleep(0.3)
+        finally:
+            os.kill(pid, signal.SIGCONT)
+    done = wait_status(api, sid, ENDED, timeout_s=60.0)
+    assert done["status"] == "finished" and done["reason"] == "terminated (signal)", done
+    assert f"session {sid} did not acknowledge its stop: SIGTERM" in server.output()
