@@ -95,8 +95,8 @@ def main(argv: list[str] | None = None) -> int:
     for name, us in cases.items():
         print(f"{name:40s} {statistics.median(us):10.1f} {max(us):10.1f}")
     print(f"{'(json.loads of the command alone)':40s} {statistics.median(plain):10.1f} {max(plain):10.1f}")
-    print(f"checks alone, per datagram (best of batches): authentic command (MAC + parse) "
-          f"{cpu_authentic:.1f} us (sealing one, the sender's side: {cpu_seal:.1f} us mean), forged 87 B {cpu_forged:.1f} us, "
+    print(f"checks alone, per datagram (best of batches): authentic command (MAC + parse) {cpu_authentic:.1f} us "
+          f"(sealing one, the sender's side: {cpu_seal:.1f} us mean), forged 87 B {cpu_forged:.1f} us, "
           f"forged {len(big) // 1024} kB {cpu_forged_big:.1f} us")  # fmt: skip
     rejected = dict(rx.opener.rejected) if rx.opener else {}
     print(f"rejected: {rejected}; accepted: {rx.opener.accepted if rx.opener else 0}")
