@@ -25,7 +25,8 @@ from controller.biomech import BUILTIN, DEFAULT_AXES, GenerationRequest, ModelSp
 from controller.biomech.grid import parse_axis
 from controller.biomech.options import Equilibrium
 
-REFERENCE_MODELS = Path(__file__).resolve().parents[2] / "shared" / "reference" / "baton" / "models"
+# the generic Thoracoscapular model the built-in one is derived from (../shared, optional): the same strains
+GENERIC_MODEL = Path(__file__).resolve().parents[2] / "shared/reference/tsm/ThoracoscapularShoulderModel.osim"
 PATHS: tuple[tuple[Equilibrium, str], ...] = (
     ("vectorised", "vectorised equilibrium"),
     ("opensim", "OpenSim equilibrium  "),
@@ -34,9 +35,8 @@ PATHS: tuple[tuple[Equilibrium, str], ...] = (
 
 def _models() -> list[tuple[str, ModelSpec]]:
     out = [("built-in", ModelSpec(model=BUILTIN))]
-    found = sorted(REFERENCE_MODELS.glob("*.osim"))
-    if found:
-        out.insert(0, ("reference", ModelSpec(model=str(found[0]))))
+    if GENERIC_MODEL.is_file():
+        out.insert(0, ("generic  ", ModelSpec(model=str(GENERIC_MODEL))))
     return out
 
 
