@@ -54,7 +54,7 @@ def test_an_interrupted_run_leaves_no_output_and_resumes_without_redoing_slices(
     out = tmp_path / "maps.npz"
     request = GenerationRequest(ModelSpec(), AR, PE, SE)
     calls: list[float] = []
-    real_slice = StrainEvaluator.slice
+    real_slice = StrainEvaluator.slice_levels  # one AR map, all its levels
 
     def interrupted(self: StrainEvaluator, ar: float, *args: object) -> object:
         if len(calls) == 2:
@@ -62,12 +62,14 @@ def test_an_interrupted_run_leaves_no_output_and_resumes_without_redoing_slices(
         calls.append(ar)
         return real_slice(self, ar, *args)  # type: ignore[arg-type]
 
-    monkeypatch.setattr(StrainEvaluator, "slice", interrupted)
+    monkeypatch.setattr(StrainEvaluator, "slice_levels", interrupted)
     with pytest.raises(KeyboardInterrupt):
         generate(request, out, progress=False)
     assert not out.exists() and Checkpoint.path_for(out).is_file()
     calls.clear()
-    monkeypatch.setattr(StrainEvaluator, "slice", lambda self, ar, *a: calls.append(ar) or real_slice(self, ar, *a))
+    monkeypatch.setattr(
+        StrainEvaluator, "slice_levels", lambda self, ar, *a: calls.append(ar) or real_slice(self, ar, *a)
+    )
     maps = generate(request, out, progress=False)[0]
     assert calls == [10.0]  # only the slice not finished before the interruption
     assert sorted(os.listdir(tmp_path)) == ["maps.npz"]
@@ -204,3 +206,18 @@ def test_coordinate_speed_does_not_change_opensim_tendon_strain() -> None:
             assert any(abs(m.getLengtheningSpeed(s)) > 1e-3 for m in muscles)  # the paths do move
         strains.append([m.getTendonStrain(s) for m in muscles])
     assert np.allclose(strains[0], strains[1], atol=1e-9) and np.allclose(strains[0], strains[2], atol=1e-9)
+
+
+def test_levels_share_one_pose_loop_and_equal_separate_slices(monkeypatch: pytest.MonkeyPatch) -> None:
+    # with the vectorised equilibrium the paths do not depend on activation: one OpenSim pass for every level
+    ev = StrainEvaluator(ModelSpec())
+    separate = [ev.slice(10.0, PE, SE, a) for a in (0.0, 0.2, 0.6)]
+    visits: list[tuple[float, float, float]] = []
+    real = StrainEvaluator._pose_values
+    monkeypatch.setattr(
+        StrainEvaluator, "_pose_values", lambda self, alpha, *a: visits.append(alpha) or real(self, alpha, *a)
+    )
+    together = ev.slice_levels(10.0, PE, SE, (0.0, 0.2, 0.6))
+    assert len(visits) == len(PE) * len(SE) * (1 + len(ev._floors))  # once per pose (and floor)
+    for (s1, c1), (s2, c2) in zip(separate, together, strict=True):
+        assert np.array_equal(c1, c2) and np.array_equal(s1, s2, equal_nan=True)

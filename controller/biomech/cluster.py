@@ -8,11 +8,12 @@
 - scheduler "tls://host:port" or "tcp://host:port": that scheduler, a real cluster whose workers have cuffguard
   installed; its security (TLS certificates, network) is its operator's, configured with Dask's own settings.
 
-`run_slices(client, spec, tasks)` submits one task per (activation level, AR) slice and yields each result as it
-completes. A worker that dies (killed, out of memory) is restarted by its nanny and the scheduler runs its
-slices again elsewhere (Dask's `allowed_failures`, 3 by default, before a slice is given up and the run fails);
-a slice's result is keyed by its (level, AR) index, so a slice run twice is recorded once. Each worker process
-keeps the StrainEvaluator of the last specs it computed (building one takes about a second).
+`run_slices(client, spec, tasks)` submits one task per AR slice (all its activation levels: the paths are
+computed once for all of them) and yields each result as it completes. A worker that dies (killed, out of
+memory) is restarted by its nanny and the scheduler runs its slices again elsewhere (Dask's `allowed_failures`,
+3 by default, before a slice is given up and the run fails); a slice's result is keyed by its AR index, so a
+slice run twice is recorded once. Each worker process keeps the StrainEvaluator of the last specs it computed
+(building one takes about a second).
 """
 
 from __future__ import annotations
@@ -28,8 +29,8 @@ from distributed.security import Security
 from controller.biomech.evaluator import ModelSpec, StrainEvaluator
 from controller.errors import BiomechError
 
-SliceTask = tuple[int, int, float, float, np.ndarray, np.ndarray]  # level, AR index, activation, AR deg, PE, SE
-SliceResult = tuple[int, int, np.ndarray, np.ndarray]  # level, AR index, strain (n_pe, n_se, n_t) %, codes
+SliceTask = tuple[int, float, np.ndarray, np.ndarray, tuple[float, ...]]  # AR index, AR deg, PE, SE, activations
+SliceResult = tuple[int, list[tuple[np.ndarray, np.ndarray]]]  # AR index, per level: strain (n_pe, n_se, n_t) %, codes
 _KEPT_EVALUATORS = 2  # per worker process: a cohort moves from patient to patient
 
 _evaluators: OrderedDict[str, StrainEvaluator] = OrderedDict()
@@ -42,9 +43,8 @@ def _slice_on_worker(spec: ModelSpec, task: SliceTask) -> SliceResult:
     _evaluators[key] = evaluator
     while len(_evaluators) > _KEPT_EVALUATORS:
         _evaluators.popitem(last=False)
-    level, i, activation, ar, pe, se = task
-    strain, codes = evaluator.slice(ar, pe, se, activation)
-    return level, i, strain, codes
+    i, ar, pe, se, activations = task
+    return i, evaluator.slice_levels(ar, pe, se, activations)
 
 
 @contextlib.contextmanager

@@ -31,7 +31,7 @@ from __future__ import annotations
 import itertools
 import math
 import os
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any, NamedTuple
 
@@ -225,11 +225,31 @@ class StrainEvaluator:
 
         Per pose, OpenSim gives the path lengths (vectorised) or the equilibrated strains (opensim), and the
         wrap check's inputs; the vectorised equilibrium and the wrap check's geometry then run once per slice."""
+        return self.slice_levels(ar_deg, pe_deg, se_deg, (activation,))[0]
+
+    def slice_levels(
+        self, ar_deg: float, pe_deg: NDArray[np.float64], se_deg: NDArray[np.float64], activations: Sequence[float]
+    ) -> list[tuple[NDArray[np.float64], NDArray[np.int8]]]:
+        """slice() at each activation level. With the vectorised equilibrium the poses' path lengths and wrap
+        checks are computed once for all levels (they do not depend on activation); OpenSim's equilibrium
+        solves each level at each pose."""
+        shape = (len(pe_deg), len(se_deg))
+        if self._equilibrium is None:
+            return [self._finish(*self._collect(ar_deg, pe_deg, se_deg, a), a, shape) for a in activations]
+        lengths, codes, wrapped_badly = self._collect(ar_deg, pe_deg, se_deg, activations[0])
+        return [self._finish(lengths, codes.copy(), wrapped_badly, a, shape) for a in activations]
+
+    def _collect(
+        self, ar_deg: float, pe_deg: NDArray[np.float64], se_deg: NDArray[np.float64], activation: float
+    ) -> tuple[NDArray[np.float64], NDArray[np.int8], NDArray[np.intp]]:
+        """The pose loop: values (n, n_muscles) (path lengths in m, or strains in % with OpenSim's equilibrium),
+        with the wrap floor; codes (n,) with INVALID_EQUILIBRIUM where OpenSim raised; the poses whose paths
+        pass through a wrap surface."""
         n = len(pe_deg) * len(se_deg)
-        values = np.full((n, len(self._muscles)), np.nan)  # (n, n_muscles): path lengths (m) or strains (%)
+        values = np.full((n, len(self._muscles)), np.nan)  # (n, n_muscles)
         codes = np.zeros(n, dtype=np.int8)
         readings, read = [], []  # the wrap check's inputs, and the poses they belong to
-        check, solver = self._wrap_check, self._equilibrium
+        check = self._wrap_check
         for i, (pe, se) in enumerate(itertools.product(pe_deg, se_deg)):
             alpha = (ar_deg, float(pe), float(se))
             try:
@@ -248,20 +268,31 @@ class StrainEvaluator:
                     values[i, changed] = np.fmax(values[i, changed], floor._pose_values(alpha, activation, changed))
                 except RuntimeError:  # a floor that cannot be computed lowers nothing
                     floor.state = floor._fresh_state()
+        wrapped_badly = np.zeros(0, dtype=np.intp)
+        if check is not None and readings:
+            wrapped_badly = np.array(read, dtype=np.intp)[check.bad_of(readings)]
+        return values, codes, wrapped_badly
+
+    def _finish(
+        self,
+        values: NDArray[np.float64],
+        codes: NDArray[np.int8],
+        wrapped_badly: NDArray[np.intp],
+        activation: float,
+        shape: tuple[int, int],
+    ) -> tuple[NDArray[np.float64], NDArray[np.int8]]:
+        """Strain (n_pe, n_se, n_tendons) and codes (n_pe, n_se) of one level from _collect's output."""
         per_muscle = values
-        if solver is not None:
+        if self._equilibrium is not None:
             ok = codes == VALID
-            solved = solver.solve(values[ok], activation)
+            solved = self._equilibrium.solve(values[ok], activation)
             per_muscle = np.full(values.shape, np.nan)
             per_muscle[ok] = solved.strain_percent
             codes[np.flatnonzero(ok)[~solved.ok.all(axis=1)]] = INVALID_EQUILIBRIUM  # where OpenSim would raise
         codes[(codes == VALID) & ~np.all(np.isfinite(per_muscle), axis=1)] = INVALID_NONFINITE
-        if check is not None and readings:
-            wrapped_badly = np.array(read)[check.bad_of(readings)]
-            codes[wrapped_badly[codes[wrapped_badly] == VALID]] = INVALID_WRAP
-        strain = np.full((n, len(self.tendons)), np.nan)
+        codes[wrapped_badly[codes[wrapped_badly] == VALID]] = INVALID_WRAP
+        strain = np.full((len(codes), len(self.tendons)), np.nan)
         strain[codes == VALID] = self.spec.groups.combine_strains(per_muscle[codes == VALID])
-        shape = (len(pe_deg), len(se_deg))
         return strain.reshape(*shape, len(self.tendons)), codes.reshape(shape)
 
     def describe(self) -> Mapping[str, Any]:

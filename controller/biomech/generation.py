@@ -95,8 +95,8 @@ def _run(
         with open_cluster(workers, scheduler) as own:
             yield from run_slices(own, evaluator.spec, tasks)
     else:
-        for level, i, activation, ar, pe, se in tasks:
-            yield (level, i, *evaluator.slice(ar, pe, se, activation))
+        for i, ar, pe, se, activations in tasks:
+            yield i, evaluator.slice_levels(ar, pe, se, activations)
 
 
 def generate(
@@ -125,21 +125,22 @@ def generate(
     levels = request.activations
     shape = (len(levels), len(request.ar), len(request.pe), len(request.se), len(evaluator.tendons))
     ckpt = Checkpoint(Checkpoint.path_for(out), request.key(), shape)
-    tasks = [
-        (lv, i, a, float(ar), request.pe, request.se)
-        for lv, a in enumerate(levels)
-        for i, ar in enumerate(request.ar)
-        if not ckpt.done[lv, i]
+    # one task per AR map with all its levels (the paths are computed once for all of them); an AR map is
+    # redone whole if a level of it is missing from the checkpoint (only after an interruption)
+    tasks: list[SliceTask] = [
+        (i, float(ar), request.pe, request.se, levels) for i, ar in enumerate(request.ar) if not ckpt.done[:, i].all()
     ]
-    n_slice = len(request.pe) * len(request.se)
+    n_slice = len(request.pe) * len(request.se) * len(levels)  # poses of one task, all levels
     bar = tqdm(total=len(tasks) * n_slice, unit="pose", disable=not progress, desc=out.name, smoothing=0.1)
     last = time.monotonic()
     try:
-        for lv, i, strain, codes in _run(tasks, evaluator, workers, scheduler, client):
-            ckpt.record(lv, i, strain, codes)
+        for i, per_level in _run(tasks, evaluator, workers, scheduler, client):
+            for lv, (strain, codes) in enumerate(per_level):
+                ckpt.record(lv, i, strain, codes)
             bar.update(n_slice)
             if on_progress is not None:
-                on_progress(int(ckpt.done.sum()) * n_slice, ckpt.done.size * n_slice)
+                n_map = len(request.pe) * len(request.se)  # poses of one (level, AR) map
+                on_progress(int(ckpt.done.sum()) * n_map, ckpt.done.size * n_map)
             if time.monotonic() - last > CHECKPOINT_S:
                 ckpt.save()
                 last = time.monotonic()
