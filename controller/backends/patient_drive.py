@@ -8,8 +8,8 @@ minimum-jerk path over the move's duration (exercises.Move), then rests there. O
 When something keeps them from the goal (the robot's guidance), they push: from the moment their own path has
 arrived and they have not (farther than reach_tol_deg from the goal), their effort rises over `ramp_s` to
 `push_nm` (never above the bound tau_max), straight at the goal; after `persist_s` of that they give up and go on
-with the next move, from where they are. Distances are Euclidean over [AR, PE, SE] in degrees; torques [tau_AR, tau_PE,
-tau_SE] in Nm.
+with the next move, from where they are, letting go of their push over `ramp_s`. Distances are Euclidean over
+[AR, PE, SE] in degrees; torques [tau_AR, tau_PE, tau_SE] in Nm.
 """
 
 from __future__ import annotations
@@ -62,6 +62,7 @@ class PatientDrive:
         self._t_move = 0.0  # when the current move began, s
         self._t_reached: float | None = None
         self._held_s = 0.0
+        self._release: tuple[float, np.ndarray] | None = None  # (when, torque) they gave up with
         self.gave_up = 0  # moves abandoned because the patient was held
         self.goal_deg = self._from.copy()
 
@@ -104,4 +105,12 @@ class PatientDrive:
             if self._held_s >= self._p.persist_s + self._p.ramp_s:
                 self.gave_up += 1
                 self._next(t, alpha)
+                self._release = (t, tau.copy())  # they let go over ramp_s, not at once
+        if self._release is not None:
+            t0, tau0 = self._release
+            w = 1.0 - (t - t0) / self._p.ramp_s
+            if w <= 0.0:
+                self._release = None
+            else:
+                tau = tau + (tau0 - tau) * w
         return tau
