@@ -7,9 +7,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from controller.backends import Intention, get_scenario
-from controller.backends.exercises import EXERCISES, Move, moves_for, plan_at
-from controller.backends.patient_drive import EFFORT_MAX_NM, PatientDrive, Persistence
+from controller.backends import EFFORT_MAX_NM, Intention, Move, PatientDrive, Persistence, get_scenario
+from controller.backends.exercises import EXERCISES, moves_for, plan_at
 from controller.control.modes import ExerciseMode
 from controller.errors import BackendError
 from controller.maps import StrainMapSet

@@ -16,6 +16,7 @@ DEPTH_BOUND_DEG = 12.5 deg. With the default push (6 Nm) the measured depths are
 
 from __future__ import annotations
 
+import itertools
 import json
 import math
 from pathlib import Path
@@ -24,9 +25,7 @@ from typing import Any
 import numpy as np
 import pytest
 
-from controller.backends import Intention
-from controller.backends.mujoco_backend import MujocoBackend
-from controller.backends.patient_drive import EFFORT_MAX_NM, Persistence
+from controller.backends import EFFORT_MAX_NM, Intention, MujocoBackend, Persistence
 from controller.control.config import PatientPlacement, SessionConfig
 from controller.control.guidance_metrics import depth_deg
 from controller.control.log_reader import read_log, summarize
@@ -37,6 +36,7 @@ DEMO = REPO / "profiles" / "demo"
 PROFILE = json.loads((DEMO / "patient.json").read_text())
 K_SHOULDER_NM_RAD = 800.0 * PROFILE["upper_arm_length_m"] ** 2 + 30.0  # 102 Nm/rad
 DEPTH_BOUND_DEG = math.degrees(EFFORT_MAX_NM / K_SHOULDER_NM_RAD) + 40.0 * 0.1  # 12.4 deg
+PLACEMENT_FIELDS = ("R_base_shoulder", "p_base_shoulder_m", "upper_arm_length_m", "body_mass_kg")
 MODES: dict[str, dict[str, Any]] = {
     "exp1": {"mode": "fixed_ar", "mode_ar_deg": -90.0},
     "exp2": {"mode": "fixed_position", "mode_pe_deg": 60.0, "mode_se_deg": 40.0},
@@ -57,10 +57,7 @@ DURATION_S = {
 
 def config(tmp_path: Path, scenario: str, duration_s: float) -> SessionConfig:
     return SessionConfig(
-        patient=PatientPlacement(
-            name="demo", **{k: PROFILE[k] for k in ("R_base_shoulder", "p_base_shoulder_m", "upper_arm_length_m",
-                                                    "body_mass_kg")}  # fmt: skip
-        ),
+        patient=PatientPlacement(name="demo", **{k: PROFILE[k] for k in PLACEMENT_FIELDS}),
         maps_path=DEMO / "strainmaps.npz",
         threshold=PROFILE["threshold_percent"],
         scenario=scenario,  # type: ignore[arg-type]
@@ -96,7 +93,7 @@ def test_the_summary_matches_the_log(session: tuple[Any, Any]) -> None:
     g = s["guidance"]
     unsafe = [m["unsafe"] for _, m in log.messages["/safety"]]
     entries = sum(1 for a, b in zip([False, *unsafe], unsafe, strict=False) if b and not a)
-    exits = sum(1 for a, b in zip(unsafe, unsafe[1:], strict=False) if a and not b)
+    exits = sum(1 for a, b in itertools.pairwise(unsafe) if a and not b)
     assert (g["entries"], g["exits"]) == (entries, exits)
     assert g["time_guided_s"] == pytest.approx(sum(unsafe) / 200.0, abs=1e-3)
     assert g["time_guided_s"] == pytest.approx(s["time_unsafe_s"])
@@ -110,7 +107,8 @@ def test_the_summary_matches_the_log(session: tuple[Any, Any]) -> None:
     assert g["deepest_deg"] == pytest.approx(worst, abs=1e-6)
     tau = log.field("/shoulder/torques", "tau")
     assert g["peak_torque_nm"] == pytest.approx(max(float(np.linalg.norm(x)) for x in tau))
-    assert g["max_torque_step_nm"] == pytest.approx(max(float(np.linalg.norm(b - a)) for a, b in zip(tau, tau[1:])))
+    steps = [float(np.linalg.norm(b - a)) for a, b in itertools.pairwise(tau)]
+    assert g["max_torque_step_nm"] == pytest.approx(max(steps))
     t = log.times_s("/safety")
     first = unsafe.index(True)
     assert g["first_entry_s"] == pytest.approx(t[first])
