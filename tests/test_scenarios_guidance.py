@@ -49,7 +49,7 @@ DURATION_S = {
     "rotation_low": 14.0,
     "rotation_90": 6.0,
     "reach": 18.0,
-    "exp1": 8.0,
+    "exp1": 14.0,
     "exp2": 8.0,
     "exp3": 10.0,
 }
