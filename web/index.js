@@ -394,7 +394,9 @@ function guidanceLine(g) {
   if (!g) return "guidance: (not in this log's summary)";
   if (!g.entries) return "guidance: no zone entered";
   const exit = g.first_exit_s === null ? "not out by the end" : `guided out at ${g.first_exit_s.toFixed(2)} s`;
-  return `guidance: ${g.entries} zone entries, ${g.exits} guided exits (first entry at ${g.first_entry_s.toFixed(2)} s, ` +
+  const count = (n, one, many) => `${n} ${n === 1 ? one : many}`;
+  return `guidance: ${count(g.entries, "zone entry", "zone entries")}, ${count(g.exits, "guided exit", "guided exits")} ` +
+    `(first entry at ${g.first_entry_s.toFixed(2)} s, ` +
     `${exit}); guided ${g.time_guided_s.toFixed(1)} s; deepest ${g.deepest_deg.toFixed(1)} deg past the safe reference; ` +
     `guiding torque up to ${g.peak_torque_nm.toFixed(1)} Nm`;
 }

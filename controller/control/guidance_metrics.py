@@ -94,6 +94,10 @@ def guidance_figures(
     )
 
 
+def _count(n: int, one: str, many: str) -> str:
+    return f"{n} {one if n == 1 else many}"
+
+
 def describe(figures: dict[str, object]) -> str:
     """One line for people, from GuidanceFigures.as_dict() (a summary's "guidance")."""
     g: dict[str, Any] = dict(figures)
@@ -104,7 +108,8 @@ def describe(figures: dict[str, object]) -> str:
     )
     longest = f"; longest return to safe {g['max_return_s']:.2f} s" if g["max_return_s"] is not None else ""
     return (
-        f"guidance: {g['entries']} zone entries, {g['exits']} guided exits ({first}); "
+        f"guidance: {_count(g['entries'], 'zone entry', 'zone entries')}, "
+        f"{_count(g['exits'], 'guided exit', 'guided exits')} ({first}); "
         f"guided {g['time_guided_s']:.2f} s; "
         f"deepest {g['deepest_deg']:.2f} deg past the safe reference ({g['deepest_map_deg']:.2f} deg on the map); "
         f"guiding torque up to {g['peak_torque_nm']:.2f} Nm, at most {g['max_torque_step_nm']:.3f} Nm per tick{longest}"
