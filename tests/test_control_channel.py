@@ -236,3 +236,12 @@ def test_a_command_port_without_a_key_is_refused(tmp_path: Path) -> None:
     assert not (tmp_path / "s.mcap").exists()
     with pytest.raises(Exception, match="session key"):
         CommandReceiver(("127.0.0.1", 0))
+
+
+def test_the_cli_refuses_ports_without_a_key(tmp_path: Path) -> None:
+    env = {k: v for k, v in os.environ.items() if k != KEY_ENV}
+    run = subprocess.run([sys.executable, "-m", "app.cli", "session", "run", "--command-port", "0", "--fast", "--quiet",
+                          "--duration", "1", "--log", str(tmp_path / "s.mcap")],
+                         cwd=REPO, env=env, capture_output=True, text=True, timeout=120)  # fmt: skip
+    assert run.returncode == 2 and KEY_ENV in run.stderr, run.stderr
+    assert not (tmp_path / "s.mcap").exists()

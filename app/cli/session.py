@@ -112,7 +112,16 @@ def add_commands(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> No
     run.add_argument("--log", type=Path, required=True, help="the MCAP session log to write (must not exist)")
     run.add_argument("--fast", action="store_true", help="simulate as fast as possible, not in real time")
     run.add_argument("--seed", type=int, default=0, help="seed of the simulated patient (explore)")
-    run.add_argument("--telemetry-port", type=int, help="send live telemetry as UDP to 127.0.0.1:PORT")
-    run.add_argument("--command-port", type=int, help="take pause/resume/stop/threshold as UDP on 127.0.0.1:PORT")
+    # both authenticated with the session key in CUFFGUARD_SESSION_KEY (controller.control.channel, docs/security.md)
+    run.add_argument(
+        "--telemetry-port",
+        type=int,
+        help="send live telemetry as UDP to 127.0.0.1:PORT (needs CUFFGUARD_SESSION_KEY, 64 hex digits)",
+    )
+    run.add_argument(
+        "--command-port",
+        type=int,
+        help="take pause/resume/stop/threshold as UDP on 127.0.0.1:PORT (needs CUFFGUARD_SESSION_KEY)",
+    )
     run.add_argument("--quiet", action="store_true", help="no progress bar")
     run.set_defaults(func=cmd_session_run)

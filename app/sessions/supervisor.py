@@ -50,7 +50,7 @@ from app.models.threshold import ThresholdBase
 from app.sessions import outcome
 from app.store import sessions as store
 from app.store.tables import SessionRecord, StrainMapFile, utc_now
-from controller.control.channel import KEY_ENV, ChannelError, Opener, new_key
+from controller.control.channel import KEY_ENV, ChannelError, Opener, new_key, parse_key
 from controller.control.commands import Command, operator_command, threshold_command
 from controller.control.telemetry import CommandSender, open_telemetry
 from controller.maps import TENDONS
@@ -232,8 +232,6 @@ class SessionSupervisor:
             f.write(key.hex())
 
     def _read_key(self, session_id: int) -> bytes | None:
-        from controller.control.channel import parse_key
-
         path = self._key_path(session_id)
         try:
             if path.stat().st_mode & 0o077:
