@@ -82,7 +82,8 @@ class Watched:
     config_path: Path
     proc: subprocess.Popen[bytes] | None = None  # None: adopted after a restart (not our child)
     sock: socket.socket | None = None
-    last_rx: float = field(default_factory=time.monotonic)
+    last_rx: float = field(default_factory=time.monotonic)  # liveness clock (also reset while stopping)
+    telemetry_at: float = 0.0  # when the last authentic telemetry came (never reset: the stop fallback's evidence)
     seen: bool = False  # a datagram came
     unresponsive: bool = False
     key: bytes | None = None  # the session key (None: adopted without one; no commands, no telemetry)
@@ -326,7 +327,8 @@ class SessionSupervisor:
             decoded = open_telemetry(w.opener, data)
             if decoded is None:  # forged, replayed, malformed: counted, dropped, and no sign of life
                 continue
-            w.last_rx, w.seen = time.monotonic(), True
+            w.last_rx = w.telemetry_at = time.monotonic()
+            w.seen = True
             counter, rejected = decoded.get("command_counter"), decoded.get("commands_rejected")
             if isinstance(counter, int) and counter > w.acked_counter:
                 w.acked_counter = counter
@@ -372,9 +374,12 @@ class SessionSupervisor:
                 self._key_path(w.session_id).unlink(missing_ok=True)
                 return
             if (w.stop_counter and w.acked_counter < w.stop_counter and not w.signalled
-                    and w.last_rx - w.stop_sent_at > STOP_ACK_S):  # fmt: skip
-                # the process is alive (its telemetry came STOP_ACK_S after the stop), and never took the stop
-                # (a flood crowded it out, or it was lost): the same hold, by signal
+                    and w.telemetry_at - w.stop_sent_at > STOP_ACK_S):  # fmt: skip
+                # the process is alive (its own telemetry came STOP_ACK_S after the stop), and never took the stop
+                # (a flood crowded it out, or it was lost): the same hold, by signal. Not `last_rx`: it is reset
+                # while stopping, and a process still starting (no telemetry yet) has the stop waiting in its
+                # socket; a SIGTERM then would kill it before its handler exists (found: a stop right after start
+                # ended "failed, killed by SIGTERM" on a loaded machine)
                 w.signalled = True
                 print(f"cuffguard: session {w.session_id} did not acknowledge its stop: SIGTERM", file=sys.stderr)
                 with contextlib.suppress(ProcessLookupError):
