@@ -209,6 +209,16 @@ def cmd_maps_validate(args: argparse.Namespace) -> int:
     return run_validation(args.reference, args.generic_model, args.workers, args.out)
 
 
+def _add_grid_arguments(parser: argparse.ArgumentParser) -> None:
+    """--ar, --pe, --se (START:STOP:STEP degrees) and --activation, for the commands that generate maps."""
+    for name, default in (("ar", "-90:98:4"), ("pe", "-20:156:4"), ("se", "0:140:4")):
+        parser.add_argument(f"--{name}", help=f"START:STOP:STEP in degrees, STOP inclusive (default {default})")
+    parser.add_argument("--activation", default="0", help="muscle activation(s) A[,A...] in 0..1 (default 0)")
+    # `--ar -90:90:4`: argparse takes values starting with "-" for options unless they look like negative
+    # numbers; let START:STOP:STEP with a negative START count as one (argparse reads this attribute).
+    parser._negative_number_matcher = re.compile(r"^-\d+$|^-\d*\.\d+$|^-[\d.]+:[-\d.]+:[\d.]+$")
+
+
 _SCHEDULER_HELP = (
     "a Dask scheduler's address (tls://host:8786 or tcp://host:8786) to run on that cluster instead of this machine"
 )
@@ -240,9 +250,7 @@ def add_commands(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> No
     gen = maps_sub.add_parser("generate", help="strain maps from an OpenSim model (Muscle.getTendonStrain, %%)")
     gen.add_argument("--model", required=True, help="built-in, or the path of an OpenSim .osim model")
     gen.add_argument("--out", type=Path, required=True, help="the map file to write (.npz)")
-    for name, default in (("ar", "-90:98:4"), ("pe", "-20:156:4"), ("se", "0:140:4")):
-        gen.add_argument(f"--{name}", help=f"START:STOP:STEP in degrees, STOP inclusive (default {default})")
-    gen.add_argument("--activation", default="0", help="muscle activation(s) A[,A...] in 0..1 (default 0)")
+    _add_grid_arguments(gen)
     gen.add_argument(
         "--workers", type=_positive_int, default=1, help="processes (default 1; more: a local Dask cluster of them)"
     )
@@ -276,9 +284,6 @@ def add_commands(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> No
         help="the muscles' equilibrium: all poses of a map at once in numpy (default), or OpenSim's per pose",
     )
     gen.add_argument("--quiet", action="store_true", help="no progress bar")
-    # `--ar -90:90:4`: argparse takes values starting with "-" for options unless they look like negative
-    # numbers; let START:STOP:STEP with a negative START count as one (argparse reads this attribute).
-    gen._negative_number_matcher = re.compile(r"^-\d+$|^-\d*\.\d+$|^-[\d.]+:[-\d.]+:[\d.]+$")
     gen.set_defaults(func=cmd_maps_generate)
 
     coh = maps_sub.add_parser(
@@ -290,13 +295,10 @@ def add_commands(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> No
     )
     coh.add_argument("patients", type=Path, help="the CSV of patients")
     coh.add_argument("--out", type=Path, required=True, help="the folder to write <id>.npz into (must exist)")
-    for name, default in (("ar", "-90:98:4"), ("pe", "-20:156:4"), ("se", "0:140:4")):
-        coh.add_argument(f"--{name}", help=f"START:STOP:STEP in degrees, STOP inclusive (default {default})")
-    coh.add_argument("--activation", default="0", help="muscle activation(s) A[,A...] in 0..1 (default 0)")
+    _add_grid_arguments(coh)
     coh.add_argument("--workers", type=_positive_int, default=2, help="local cluster's processes (default 2)")
     coh.add_argument("--scheduler", help=_SCHEDULER_HELP)
     coh.add_argument("--quiet", action="store_true", help="no progress bars")
-    coh._negative_number_matcher = gen._negative_number_matcher
     coh.set_defaults(func=cmd_maps_cohort)
 
     cmp = maps_sub.add_parser("compare", help="per-tendon differences and zone overlap of two map files")
