@@ -86,6 +86,8 @@ def run_loop(
     )
     rejected_logged, rejected_logged_s = 0, -math.inf
     swapper = ZoneSwapper(maps, config.zone_method, config.rom())
+    if config.command_port is not None or config.command_fd is not None:
+        swapper.warm()  # commands can come: the first threshold change should not wait for the helper to start
     state: LoopState = LoopState.RUNNING
     reason, safe, hold_until, zones_version = "", False, math.inf, 1
     ticks, t_s, t_first = 0, 0.0, None

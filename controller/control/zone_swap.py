@@ -31,7 +31,9 @@ class ZoneSwapper:
     a 200 Hz session whose threshold was changed while a browser rendered on the same machine went to the safe
     state, 11 of 200 ticks late). So it runs in one spawned process (started on the first request, at nice +10,
     given the maps once), which shares only the CPU; the finished field comes back pickled (~1.3 MB, ~1.4 ms
-    to load, in a thread here). The first swap of a session takes ~2 s (the helper starts), later ones ~0.3 s.
+    to load, in a thread here). A session that can take commands starts the helper at its start (`warm()`), so a
+    clinician's first threshold change takes ~0.3 s like the later ones, not the ~2 s of starting it (more on a busy
+    machine, where the helper's nice +10 leaves it little CPU).
     The threads here (submit, result) run at normal priority, not the loop's SCHED_FIFO (SCHED_RESET_ON_FORK
     applies to threads too, measured): they hold the GIL only for the pickling, a few ms per swap.
     """
@@ -49,15 +51,26 @@ class ZoneSwapper:
         modules (1.1 s measured: a tick that long when it ran in the loop)."""
         threading.Thread(target=self._submit, args=(command,), name="zone-submit", daemon=True).start()
 
-    def _submit(self, command: dict[str, Any]) -> None:
-        label = f"{command.get('command')} {command.get('threshold', '')}".strip()
+    def warm(self) -> None:
+        """Start the helper process now, in a thread of its own (returns at once); nothing is swapped."""
+        threading.Thread(target=self._start, name="zone-warm", daemon=True).start()
+
+    def _start(self) -> ProcessPoolExecutor | None:
+        """The helper pool, started if need be and given a no-op so that its process exists; None once closed."""
         with self._lock:
             if self._closed:
-                return  # the session has ended: no helper is started any more
+                return None  # the session has ended: no helper is started any more
             if self._pool is None:
                 ctx = mp.get_context("spawn")
                 self._pool = ProcessPoolExecutor(1, mp_context=ctx, initializer=_zone_worker_init, initargs=self._args)
-            pool = self._pool
+                self._pool.submit(_zone_worker_ready)  # spawns the process (a pool starts it on its first task)
+            return self._pool
+
+    def _submit(self, command: dict[str, Any]) -> None:
+        label = f"{command.get('command')} {command.get('threshold', '')}".strip()
+        pool = self._start()
+        if pool is None:
+            return
 
         def done(future: Future[tuple[str, SafetyField, bytes]]) -> None:
             try:
@@ -98,6 +111,10 @@ def _zone_worker_init(maps: Any, method: str, rom: RangeOfMotion | None) -> None
     os.nice(10)  # below the control loop, which it shares the machine with
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # the control process handles Ctrl-C
     _zone_worker_args = (maps, method, rom)
+
+
+def _zone_worker_ready() -> None:
+    """The warm-up task: nothing (the helper's initializer has run)."""
 
 
 def _zone_worker_build(command: dict[str, Any]) -> tuple[str, SafetyField, bytes]:
