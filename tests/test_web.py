@@ -244,9 +244,14 @@ def test_patient_view_follows_the_live_session(
     wait_view(page, "document.getElementById('banner').textContent.startsWith('Guiding')")
 
     api.post(f"/api/sessions/{sid}/stop")
-    wait_status(api, sid, ENDED)
+    ended = wait_status(api, sid, ENDED)
     wait_view(page, "window.cuffguardView.ended")
-    assert page.page.locator("#banner").inner_text().startswith("Session ended: finished")
+    # the view shows the end the API reports: "finished" by the stop, or, at 1 %, the safe state of the known limit
+    # "a far safe pose" (docs/control.md: the closest safe pose can be ~100 deg away, the guidance saturates and a
+    # joint exceeds twice its rated speed; the guard stops the session, as it must)
+    banner = page.page.locator("#banner").inner_text()
+    assert banner.startswith(f"Session ended: {ended['status']}"), banner
+    assert ended["status"] == "finished" or "joint speeds" in ended["reason"], ended["reason"]
     assert page.external == [] and page.errors == []
 
 
