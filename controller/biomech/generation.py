@@ -1,6 +1,6 @@
 """Generate strain-map sets from an OpenSim model: parallel over AR slices, resumable, atomic.
 
-generate(request, out, workers) computes every (activation level, AR) slice of the grid with a
+generate(request, out, workers) computes every AR map of the grid, all its activation levels at once, with a
 StrainEvaluator per process: in this process (one worker, no scheduler), or on a Dask distributed cluster
 (controller.biomech.cluster: a local one of `workers` processes, or the cluster at `scheduler`; OpenSim
 objects do not cross processes, each worker builds the model from the picklable ModelSpec). It shows a tqdm
@@ -130,7 +130,8 @@ def generate(
     tasks: list[SliceTask] = [
         (i, float(ar), request.pe, request.se, levels) for i, ar in enumerate(request.ar) if not ckpt.done[:, i].all()
     ]
-    n_slice = len(request.pe) * len(request.se) * len(levels)  # poses of one task, all levels
+    n_map = len(request.pe) * len(request.se)  # poses of one (level, AR) map
+    n_slice = n_map * len(levels)  # poses of one task, all levels
     bar = tqdm(total=len(tasks) * n_slice, unit="pose", disable=not progress, desc=out.name, smoothing=0.1)
     last = time.monotonic()
     try:
@@ -139,7 +140,6 @@ def generate(
                 ckpt.record(lv, i, strain, codes)
             bar.update(n_slice)
             if on_progress is not None:
-                n_map = len(request.pe) * len(request.se)  # poses of one (level, AR) map
                 on_progress(int(ckpt.done.sum()) * n_map, ckpt.done.size * n_map)
             if time.monotonic() - last > CHECKPOINT_S:
                 ckpt.save()
