@@ -10,6 +10,7 @@ Packages (each with a public __init__; import the public names from the package)
     backends    the Backend protocol and the MuJoCo stand-in with a simulated patient
     control     the control process: control law, command guard, exercise modes, session loop, log
 Modules (one concept each):
+    arm         the patient's arm: de Leva segments and the wrench that carries its weight (F_g)
     shoulder    ShoulderFrame: shoulder angles <-> end-effector pose, wrench -> shoulder torques
     impedance   Cartesian impedance wrench with double-diagonalisation damping
     rotations   rotations about the principal axes, their validation, the SO(3) logarithm

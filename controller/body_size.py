@@ -1,5 +1,5 @@
 """A patient's body size: the one definition of its bounds, for the app's patient profile, the control process
-(PatientPlacement), the simulated patient (controller.backends.patient) and the strain-map scaling
+(PatientPlacement), the arm model (controller.arm) and the strain-map scaling
 (controller.biomech.scaling).
 
 UPPER_ARM_LENGTH_M: shoulder (glenohumeral) centre to elbow, (low, high) in m.

@@ -41,3 +41,7 @@ class RobotError(ControllerError, ValueError):
 
 class BackendError(ControllerError, ValueError):
     """A backend was misconfigured (unknown scenario, bad rate) or given an invalid command (NaN torque)."""
+
+
+class ArmModelError(ControllerError, ValueError):
+    """A patient's arm cannot be modelled from the values given (body mass, upper-arm length, sex out of range)."""

@@ -301,7 +301,7 @@ MUTANTS: tuple[Mutant, ...] = (
     ),
     Mutant(
         "arm-gravity-forearm-forgotten",
-        "controller/backends/patient.py",
+        "controller/arm.py",
         "    F_base = np.array([0.0, 0.0, GRAVITY * (m_u + m_f)])",
         "    F_base = np.array([0.0, 0.0, GRAVITY * m_u])",
         (SB + "test_while_safe_the_command_is_exactly_the_arms_weight",),

@@ -11,7 +11,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from controller.backends import Backend, MujocoBackend, arm_gravity_wrench
+from controller.arm import arm_gravity_wrench
+from controller.backends import Backend, MujocoBackend
 from controller.backends.scenarios import get_scenario
 from controller.errors import BackendError, RobotError
 from controller.rotations import log_so3

@@ -45,7 +45,7 @@ import pytest
 from scipy.spatial.transform import Rotation
 
 import controller.backends.mujoco_backend as mujoco_backend
-from controller.backends.patient import arm_gravity_wrench, arm_segments
+from controller.arm import arm_gravity_wrench, arm_segments
 from controller.backends.scenarios import Scenario, get_scenario
 from controller.control import telemetry
 from controller.control.channel import new_key

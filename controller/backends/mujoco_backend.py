@@ -17,8 +17,9 @@ from typing import Any
 import mujoco
 import numpy as np
 
+from controller.arm import arm_segments
 from controller.backends.base import RobotState
-from controller.backends.patient import PASSIVE, Intention, arm_segments
+from controller.backends.patient import PASSIVE, Intention
 from controller.backends.patient_drive import PatientDrive, Persistence
 from controller.backends.scenarios import get_scenario
 from controller.backends.scene import ARM_JOINTS, SceneSpec, physics_substeps, scene_xml

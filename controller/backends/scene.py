@@ -24,7 +24,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-from controller.backends.patient import GRAVITY, ArmSegments
+from controller.arm import GRAVITY, ArmSegments
 from controller.robot.brace import BraceMount
 from controller.robot.description import JOINTS
 from controller.robot.mjcf import quat_wxyz, robot_actuator_xml, robot_body_xml

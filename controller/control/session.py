@@ -18,6 +18,7 @@ from typing import Any
 
 import numpy as np
 
+from controller.arm import arm_gravity_wrench, arm_segments
 from controller.backends import Backend
 from controller.control.channel import KEY_ENV, ChannelError, take_key_from_environment
 from controller.control.config import SessionConfig
@@ -59,8 +60,6 @@ def make_backend(config: SessionConfig) -> Backend:
 
 
 def build_controller(config: SessionConfig, maps: StrainMapSet, robot: Any) -> SafetyController:
-    from controller.backends.patient import arm_gravity_wrench, arm_segments
-
     p = config.patient
     segments = arm_segments(p.body_mass_kg, p.upper_arm_length_m)
     impedance = ImpedanceLaw(
