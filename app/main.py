@@ -1,10 +1,11 @@
 """The session server's FastAPI app: create_app() builds it; its lifespan builds everything else.
 
 At start (the lifespan, never at import): settings (given, or from the environment), the data folder
-(DATA/maps, DATA/tmp, mode 0700), the token secret (CUFFGUARD_SECRET_KEY, or DATA/secret_key, 0600), the
-SQLite store migrated to the newest schema, orphaned files swept, on a fresh data folder the demo patient
-and the clinician account (see app.store.bootstrap), the job runner (interrupted jobs resume) and the
-session supervisor (sessions that were running are adopted or reconciled).
+(DATA/maps, DATA/tmp, DATA/sessions, mode 0700; the database 0600: app.core.data_dir), the token secret
+(CUFFGUARD_SECRET_KEY, or DATA/secret_key, 0600), the SQLite store migrated to the newest schema, orphaned
+files swept, on a fresh data folder the demo patient and the clinician account (see app.store.bootstrap), the
+job runner (interrupted jobs resume) and the session supervisor (sessions that were running are adopted or
+reconciled).
 The browser pages (app.api.routes.web): the dashboard at /, the patient view at /patient/{id}, the
 OpenAPI docs at /docs (served from a bundled Swagger UI: no internet access needed).
 """
@@ -23,6 +24,7 @@ from app.api import errors
 from app.api.context import AppContext
 from app.api.router import api_router
 from app.api.routes import viewer, viewer_proxy, web
+from app.core import data_dir
 from app.core.config import Settings
 from app.core.security import load_or_create_secret
 from app.jobs.runner import JobRunner
@@ -32,6 +34,7 @@ from app.store.engine import make_engine, make_sessionmaker
 from app.store.jobs import requeue_interrupted
 from app.store.maps import sweep_orphans
 from app.store.migrate import upgrade
+from app.store.sessions import sessions_dir
 from app.viewer3d import StrainSphereViewer
 
 VIEWER_HOST = "127.0.0.1"  # viser: loopback only; the network reaches it through the authenticated proxy
@@ -43,8 +46,9 @@ strain in percent. See docs/api.md."""
 
 
 def prepare_data_dir(settings: Settings) -> None:
-    for folder in (settings.data_dir, settings.maps_dir, settings.tmp_dir):
-        folder.mkdir(mode=0o700, parents=True, exist_ok=True)
+    """DATA and its folders 0700, the database 0600; wider ones tightened, another user's refused."""
+    folders = (settings.maps_dir, settings.tmp_dir, sessions_dir(settings.data_dir))
+    data_dir.prepare_data_dir(settings.data_dir, folders, settings.db_path)
 
 
 class DataFolderInUse(RuntimeError):
