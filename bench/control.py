@@ -15,6 +15,7 @@ import numpy as np
 
 from bench.__main__ import REPO, load_maps, per_call_us
 from controller.backends.mujoco_backend import MujocoBackend
+from controller.control.backend_options import MujocoOptions
 from controller.control.config import PatientPlacement, SessionConfig
 from controller.control.log_reader import read_log
 from controller.control.records import TickMessageBuilder, pack_tick
@@ -29,7 +30,7 @@ def _config(maps_path: Path, log_path: Path, rate_hz: float, duration_s: float, 
     return SessionConfig(
         patient=PatientPlacement.from_profile(PROFILE, name="bench"),
         maps_path=maps_path,
-        scenario="exp3",
+        backend=MujocoOptions(scenario="exp3"),
         rate_hz=rate_hz,
         duration_s=duration_s,
         realtime=realtime,

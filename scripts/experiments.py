@@ -17,6 +17,7 @@ from pathlib import Path
 import numpy as np
 
 from app.log_figure import plot_session
+from controller.control.backend_options import MujocoOptions
 from controller.control.config import PatientPlacement, SessionConfig
 from controller.control.log_reader import read_log, summarize
 from controller.control.session import run_session
@@ -50,7 +51,7 @@ def main() -> None:
             config = SessionConfig(
                 patient=PatientPlacement.from_profile(profile, name="demo"),
                 maps_path=maps_path,
-                scenario=name,
+                backend=MujocoOptions(scenario=name),
                 duration_s=args.duration,
                 realtime=False,
                 log_path=log_path,

@@ -29,6 +29,7 @@ PLACEMENT_FIELDS = ("R_base_shoulder", "p_base_shoulder_m", "upper_arm_length_m"
 def run(name: str, maps_path: Path, threshold: float, duration_s: float | None, log_path: Path) -> dict[str, Any]:
     """One session of scenario `name`; its summary (controller.control.log_reader.summarize)."""
     from controller.backends import get_scenario
+    from controller.control.backend_options import MujocoOptions
     from controller.control.config import PatientPlacement, SessionConfig
     from controller.control.log_reader import read_log, summarize
     from controller.control.session import run_session
@@ -39,7 +40,7 @@ def run(name: str, maps_path: Path, threshold: float, duration_s: float | None, 
         patient=PatientPlacement(name="demo", **{k: profile[k] for k in PLACEMENT_FIELDS}),
         maps_path=maps_path,
         threshold=threshold,
-        scenario=name,  # type: ignore[arg-type]
+        backend=MujocoOptions(scenario=name),  # type: ignore[arg-type]
         duration_s=duration,
         realtime=False,
         log_path=log_path,

@@ -83,6 +83,7 @@ def cmd_demo(args: argparse.Namespace) -> int:
 def _demo_session(patient: dict[str, object], maps_path: Path, threshold: float, out: Path, duration_s: float) -> None:
     """A short exp3 session of the demo patient in the MuJoCo stand-in (simulated faster than real time)."""
     from app.log_figure import plot_session
+    from controller.control.backend_options import MujocoOptions
     from controller.control.config import PatientPlacement, SessionConfig
     from controller.control.guidance_metrics import describe
     from controller.control.log_reader import read_log, summarize
@@ -94,7 +95,7 @@ def _demo_session(patient: dict[str, object], maps_path: Path, threshold: float,
         patient=PatientPlacement.from_profile(patient, name=str(patient.get("id", "demo"))),
         maps_path=maps_path,
         threshold=threshold,
-        scenario="exp3",
+        backend=MujocoOptions(scenario="exp3"),
         duration_s=duration_s,
         realtime=False,
         log_path=log_path,

@@ -13,6 +13,7 @@ from tqdm import tqdm
 from app.cli.common import UsageError, finite_float
 from app.core.paths import profiles_dir
 from controller.backends import SCENARIOS
+from controller.control.backend_options import BACKEND_KINDS, FRI_DEFAULT_PORT, FriOptions, MujocoOptions
 from controller.control.config import PatientPlacement, SessionConfig
 from controller.control.law import TickResult
 from controller.control.modes import MODES
@@ -31,10 +32,28 @@ def load_profile(name_or_path: str) -> tuple[dict[str, Any], Path]:
     return json.loads(patient.read_text(encoding="utf-8")), folder
 
 
+def backend_from_args(args: argparse.Namespace) -> MujocoOptions | FriOptions:
+    """The backend options of the flags: --scenario and --seed for the stand-in, --fri-* for a robot over FRI."""
+    if args.backend == "fri":
+        if args.scenario is not None or args.seed is not None:
+            raise UsageError("--scenario and --seed are for the mujoco backend (the simulated patient)")
+        return FriOptions(
+            port=args.fri_port,
+            robot_host=args.robot_host,
+            send_period_ms=args.send_period_ms,
+            connect_timeout_s=args.connect_timeout,
+        )
+    fri_flags = [f for f, v in (("--robot-host", args.robot_host), ("--fri-port", args.fri_port)) if v is not None]
+    if fri_flags:
+        raise UsageError(f"{', '.join(fri_flags)}: for the fri backend only")
+    return MujocoOptions(scenario=args.scenario or "exp3", seed=args.seed or 0)
+
+
 def config_from_args(args: argparse.Namespace) -> SessionConfig:
     profile, folder = load_profile(args.profile)
     maps = args.maps or folder / "strainmaps.npz"
     threshold = args.threshold if args.threshold is not None else profile.get("threshold_percent", 2.4)
+    fri = args.backend == "fri"
     try:
         return SessionConfig(
             patient=PatientPlacement.from_profile(profile, name=profile.get("id", args.profile)),
@@ -45,11 +64,9 @@ def config_from_args(args: argparse.Namespace) -> SessionConfig:
             mode_ar_deg=args.mode_ar,
             mode_pe_deg=args.mode_pe,
             mode_se_deg=args.mode_se,
-            backend=args.backend,
-            scenario=args.scenario,
-            seed=args.seed,
+            backend=backend_from_args(args),
             duration_s=args.duration,
-            rate_hz=args.rate,
+            rate_hz=args.rate if args.rate is not None else (1000.0 / args.send_period_ms if fri else 500.0),
             realtime=not args.fast,
             log_path=args.log,
             telemetry_port=args.telemetry_port,
@@ -66,7 +83,8 @@ def cmd_session_run(args: argparse.Namespace) -> int:
     config = config_from_args(args)
     if config.log_path.exists():
         raise UsageError(f"{config.log_path} exists: a session log is never overwritten")
-    bar = tqdm(total=round(config.duration_s, 1), unit="s", desc=f"{config.scenario} {config.mode}", disable=args.quiet)
+    desc = f"{config.backend.label}, {config.mode}"
+    bar = tqdm(total=round(config.duration_s, 1), unit="s", desc=desc, disable=args.quiet)
     state = {"shown": 0.0, "ticks": 0, "unsafe": 0}
 
     def on_tick(t_s: float, result: TickResult | None) -> None:
@@ -97,10 +115,15 @@ def add_commands(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> No
         "run",
         help="run one session in the foreground (exit 0: ended normally, 3: ended in the safe state, 2: bad input)",
     )
-    run.add_argument("--backend", choices=("mujoco",), default="mujoco", help="robot backend (default mujoco)")
+    run.add_argument(
+        "--backend",
+        choices=BACKEND_KINDS,
+        default="mujoco",
+        help="robot backend: mujoco (the stand-in, default) or fri (a KUKA LBR iiwa over FRI, docs/robot.md)",
+    )
     run.add_argument("--profile", default="demo", help="a shipped profile name or a profile folder (default demo)")
     run.add_argument("--maps", type=Path, help="strain-map file (default: the profile's strainmaps.npz)")
-    run.add_argument("--scenario", choices=SCENARIOS, default="exp3", help="simulated patient (default exp3)")
+    run.add_argument("--scenario", choices=SCENARIOS, help="mujoco: the simulated patient (default exp3)")
     run.add_argument("--mode", choices=MODES, default="free", help="exercise mode (default free)")
     run.add_argument("--mode-ar", type=finite_float, help="held AR (deg) for fixed_ar")
     run.add_argument("--mode-pe", type=finite_float, help="held PE (deg) for fixed_position")
@@ -108,10 +131,30 @@ def add_commands(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> No
     run.add_argument("--threshold", type=finite_float, help="strain threshold, percent (default: the profile's)")
     run.add_argument("--zones", choices=ZONE_METHODS, default="mvee", help="zone method (default mvee)")
     run.add_argument("--duration", type=finite_float, default=30.0, help="session length, s (default 30)")
-    run.add_argument("--rate", type=finite_float, default=500.0, help="control rate, Hz, 200..1000 (default 500)")
+    run.add_argument(
+        "--rate", type=finite_float, help="control rate, Hz, 200..1000 (default 500; fri: 1000 / the send period)"
+    )
     run.add_argument("--log", type=Path, required=True, help="the MCAP session log to write (must not exist)")
     run.add_argument("--fast", action="store_true", help="simulate as fast as possible, not in real time")
-    run.add_argument("--seed", type=int, default=0, help="seed of the simulated patient (explore)")
+    run.add_argument("--seed", type=int, help="mujoco: seed of the simulated patient (default 0)")
+    run.add_argument(
+        "--fri-port",
+        type=int,
+        help=f"fri: the UDP port the client listens on, on all interfaces (default {FRI_DEFAULT_PORT})",
+    )
+    run.add_argument("--robot-host", help="fri: accept datagrams from this robot host only (default: any sender)")
+    run.add_argument(
+        "--send-period-ms",
+        type=int,
+        default=2,
+        help="fri: the send period the robot application is set to, ms, 1..5 (default 2: 500 Hz)",
+    )
+    run.add_argument(
+        "--connect-timeout",
+        type=finite_float,
+        default=30.0,
+        help="fri: seconds to wait for the robot to start commanding (default 30)",
+    )
     # both authenticated with the session key in CUFFGUARD_SESSION_KEY (controller.control.channel, docs/security.md)
     run.add_argument(
         "--telemetry-port",

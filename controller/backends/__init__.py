@@ -1,6 +1,7 @@
 """Backends: the robot the control process talks to, real or simulated (one Protocol, base.Backend).
 
-base            RobotState, Backend (read_state, send_command, step, close, dt), SimulationTruth (truth())
+base            RobotState, Backend (read_state, send_command, step, close, dt), SimulationTruth (truth()),
+                RobotLink (answer_late_s(), link_status(): a backend paced by a robot over a link)
 patient         the simulated patient's Intention (the arm's segments and weight: controller.arm)
 exercises       the plans of moves (flexion, scaption, abduction, rotation_low, rotation_90, reach, exp1-3)
 patient_drive   PatientDrive: the patient working through a plan, pushing when held, giving up (Persistence)
@@ -9,7 +10,7 @@ scene           the MuJoCo scene: robot + brace, the patient's arm, the weld cou
 mujoco_backend  MujocoBackend: the stand-in (truth() for logs and tests)
 """
 
-from controller.backends.base import Backend, RobotState, SimulationTruth
+from controller.backends.base import Backend, RobotLink, RobotState, SimulationTruth
 from controller.backends.exercises import Move
 from controller.backends.mujoco_backend import MujocoBackend
 from controller.backends.patient import Intention
@@ -25,6 +26,7 @@ __all__ = [
     "MujocoBackend",
     "PatientDrive",
     "Persistence",
+    "RobotLink",
     "RobotState",
     "Scenario",
     "ScenarioName",

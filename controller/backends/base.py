@@ -4,6 +4,8 @@ Modelled on KUKA FRI in torque mode: each cycle the backend gives the measured j
 command is a joint torque added ON TOP of the robot's own gravity compensation (the KUKA controller
 compensates the robot and its configured load; a simulated backend does it itself). A FRI backend
 implements the same Protocol: step() then waits for the next FRI cycle instead of advancing physics.
+What only some backends have is a Protocol of its own, which the loop checks with isinstance: SimulationTruth (the
+simulator's ground truth, logged), RobotLink (a robot's clock and link: the deadline and the link's status, logged).
 """
 
 from __future__ import annotations
@@ -57,4 +59,21 @@ class SimulationTruth(Protocol):
     def truth(self) -> dict[str, Any]:
         """At least alpha_deg (3,) [AR, PE, SE] in degrees and tau_patient_Nm (3,) Nm: the simulated patient's
         shoulder angles and the torques they apply (see MujocoBackend.truth for the rest)."""
+        ...
+
+
+@runtime_checkable
+class RobotLink(Protocol):
+    """A backend paced by a real robot's clock over a network link (FRI): step() waits for the robot's next
+    message, so the loop takes its deadline from the link instead of a local schedule, and logs the link."""
+
+    def answer_late_s(self) -> float:
+        """How late the last command went out, s: from when the message it answers was due (the robot's send
+        time on the link's best observed delay) to its sending; 0.0 before the first answer."""
+        ...
+
+    def link_status(self) -> dict[str, Any]:
+        """The link's state for the log's /robot/link topic (controller.control.messages.RobotLinkStatus): the
+        robot's session state, connection quality and safety state, and the counts of lost, late and refused
+        datagrams so far."""
         ...

@@ -9,14 +9,15 @@ from __future__ import annotations
 import math
 from collections.abc import Mapping
 from pathlib import Path
-from typing import Annotated, Any, Literal, Self
+from typing import Annotated, Any, Self
 
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
 
-from controller.backends import ScenarioName
 from controller.body_size import BodyMass, UpperArmLength
+from controller.control.backend_options import BackendOptions, FriOptions, MujocoOptions
 from controller.control.modes import ExerciseMode, ModeName
+from controller.control.null_space import NullSpaceConfig
 from controller.safety import RangeOfMotion
 from controller.zones import ZoneMethod
 
@@ -88,9 +89,10 @@ class SessionConfig(BaseModel):
     torque_limit_fraction: Annotated[float, Field(gt=0, le=1.0)] = 0.5  # of the rated joint torques
     dtau_max_nm_s: Annotated[float, Field(gt=0, le=5000)] = 500.0  # joint-torque rate limit
     offset_rate_deg_s: Annotated[float, Field(gt=0, le=1000)] = 60.0  # guiding-offset rate limit
-    backend: Literal["mujoco"] = "mujoco"
-    scenario: ScenarioName = "exp3"  # the simulated patient's behaviour (MuJoCo backend)
-    seed: int = 0
+    # the arm's self-motion: posture, damping, joint-limit and singularity avoidance (controller.control.null_space)
+    null_space: NullSpaceConfig = NullSpaceConfig()
+    # the robot: the MuJoCo stand-in (scenario, seed) or a real one over FRI (controller.control.backend_options)
+    backend: BackendOptions = MujocoOptions()
     duration_s: Annotated[float, Field(gt=0, le=4 * 3600)] = 30.0
     rate_hz: Annotated[float, Field(ge=200, le=1000)] = 500.0
     realtime: bool = True
@@ -109,6 +111,18 @@ class SessionConfig(BaseModel):
     # a stall is caught by max_consecutive_misses (20 ticks: 40 ms at 500 Hz)
     max_miss_fraction: Annotated[float, Field(gt=0, le=1)] = 0.05
 
+    @model_validator(mode="before")
+    @classmethod
+    def _flat_backend(cls, data: Any) -> Any:
+        """Configs written before the backend options were a union (stored sessions, old logs) had
+        backend: "mujoco", scenario and seed at the top: read them as MujocoOptions."""
+        if isinstance(data, Mapping) and (isinstance(data.get("backend"), str) or {"scenario", "seed"} & data.keys()):
+            data = dict(data)
+            kind = data.pop("backend", "mujoco")
+            flat = {k: data.pop(k) for k in ("scenario", "seed") if k in data}
+            data["backend"] = {"kind": kind, **flat}
+        return data
+
     @field_validator("threshold")
     @classmethod
     def _threshold(cls, value: float | dict[str, float]) -> float | dict[str, float]:
@@ -121,6 +135,14 @@ class SessionConfig(BaseModel):
     def _mode(self) -> SessionConfig:
         self.exercise_mode()  # raises ModeError (a ValueError) when the held angles are missing
         self.rom()  # raises ZoneError (a ValueError) for an empty range
+        if isinstance(self.backend, FriOptions):  # the robot's clock sets the period, and it runs in real time
+            if not math.isclose(self.rate_hz * self.backend.period_s, 1.0, rel_tol=1e-9):
+                raise ValueError(
+                    f"rate_hz {self.rate_hz:g} must be 1000 / (send_period_ms x receive_multiplier) ="
+                    f" {1.0 / self.backend.period_s:g} Hz on the FRI backend"
+                )
+            if not self.realtime:
+                raise ValueError("realtime must be true on the FRI backend (the robot's clock paces the session)")
         return self
 
     def rom(self) -> RangeOfMotion:

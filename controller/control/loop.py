@@ -31,7 +31,7 @@ from typing import Any, NamedTuple
 
 import numpy as np
 
-from controller.backends import Backend, SimulationTruth
+from controller.backends import Backend, RobotLink, SimulationTruth
 from controller.control.commands import ZONE_COMMANDS, Command
 from controller.control.config import SessionConfig
 from controller.control.law import SafetyController, TickResult
@@ -41,6 +41,7 @@ from controller.control.session_log import SessionLog
 from controller.control.telemetry import CommandReceiver, TelemetryPublisher
 from controller.control.zone_swap import ZoneSwapper
 from controller.errors import ControllerError
+from controller.robot import DQ_MAX
 
 
 class LoopState(StrEnum):
@@ -92,10 +93,11 @@ def run_loop(
     reason, safe, hold_until, zones_version = "", False, math.inf, 1
     ticks, t_s, t_first = 0, 0.0, None
     truth_every = max(1, round(config.rate_hz / 50.0))
-    dq_max = getattr(controller.robot, "dq_max", None)
-    dq_bound = None if dq_max is None else 2.0 * np.asarray(dq_max, dtype=float)  # rad/s: twice the rated speed
+    dq_bound = 2.0 * np.asarray(DQ_MAX, dtype=float)  # rad/s: twice the rated speed (the datasheet's)
     schedule0 = time.perf_counter()
     truth = backend.truth if isinstance(backend, SimulationTruth) else None  # simulation ground truth, to log
+    link = backend if isinstance(backend, RobotLink) else None  # a real robot's clock and link (FRI)
+    link_states: tuple[str, str, str] | None = None
 
     def event(kind: str, why: str, detail: str = "") -> None:
         log.write("/events", t_s, {"kind": kind, "state": state.value, "reason": why, "detail": detail})
@@ -113,14 +115,14 @@ def run_loop(
         hold.capture(q)
         event("safe_state" if is_safe_state else "mode", why, "holding, then stop")
 
-    event("start", "session start", f"mode {config.mode}, scenario {config.scenario}")
+    event("start", "session start", f"mode {config.mode}, {config.backend.label}")
     try:
         while state != LoopState.STOPPED:
             tick_start = time.perf_counter()
             try:
                 st = backend.read_state()
             except Exception as exc:
-                reason, safe = f"backend lost: {exc!r}", True
+                reason, safe = _lost(exc), True
                 event("safe_state", reason)
                 break
             t_s = float(st.t)
@@ -131,7 +133,7 @@ def run_loop(
                 event("safe_state", reason)
                 _try_zero(backend)
                 break
-            if dq_bound is not None and (np.abs(dq) > dq_bound).any():
+            if (np.abs(dq) > dq_bound).any():
                 # faster than the robot can move: the measurement is wrong, and no hold can be trusted on it
                 reason, safe = f"robot state out of range: joint speeds {np.round(dq, 3).tolist()} rad/s", True
                 event("safe_state", reason)
@@ -191,11 +193,11 @@ def run_loop(
             try:
                 backend.send_command(tau)
             except Exception as exc:
-                reason, safe = f"backend lost: {exc!r}", True
+                reason, safe = _lost(exc), True
                 event("safe_state", reason)
                 break
             tick_us = (time.perf_counter() - tick_start) * 1e6  # state in -> command out
-            tau_measured = np.asarray(getattr(st, "tau_measured", np.zeros(7)), dtype=float)
+            tau_measured = np.asarray(st.tau_measured, dtype=float)
             if result is not None:
                 log.write_tick(t_s, pack_tick(result, q, dq, tau_measured, zones_version))
                 if telemetry.due(t_s):
@@ -209,6 +211,12 @@ def run_loop(
                 tr = truth()
                 log.write("/patient/truth", t_s, {"alpha": list(map(float, tr["alpha_deg"])),
                                                   "tau_patient": list(map(float, tr["tau_patient_Nm"]))})  # fmt: skip
+            if link is not None:  # the robot link: about 50 Hz, and at once when one of its states changes
+                status = link.link_status()
+                states = (status["session_state"], status["quality"], status["safety_state"])
+                if states != link_states or ticks % truth_every == 0:
+                    log.write("/robot/link", t_s, status)
+                    link_states = states
             if on_tick is not None:
                 on_tick(t_s, result)
             ticks += 1
@@ -223,14 +231,17 @@ def run_loop(
             try:
                 backend.step()
             except Exception as exc:
-                reason, safe = f"backend lost: {exc!r}", True
+                reason, safe = _lost(exc), True
                 event("safe_state", reason)
                 break
             late_s = 0.0
-            if config.realtime:
+            if link is not None:  # paced by the robot: late is the last answer against its message's arrival
+                late_s = link.answer_late_s()
+            elif config.realtime:
                 if ticks == 1:  # the schedule starts when the backend's clock does: at the first step
                     schedule0 = time.perf_counter() - dt
                 late_s = max(0.0, time.perf_counter() - (schedule0 + ticks * dt))
+            if link is not None or config.realtime:
                 why = deadline.record(late_s)
                 if why is not None and state == LoopState.RUNNING:
                     enter_hold(why, True, q)
@@ -256,6 +267,12 @@ def _hold_telemetry(
     except ControllerError:
         pass  # the hold goes on; the message just lacks the angles
     return message
+
+
+def _lost(exc: Exception) -> str:
+    """The reason for a backend that failed: its own message for a deliberate error (a FRI fault says which),
+    the exception's repr for anything else."""
+    return f"backend lost: {exc}" if isinstance(exc, ControllerError) else f"backend lost: {exc!r}"
 
 
 def _try_zero(backend: Backend) -> None:

@@ -119,6 +119,25 @@ class PatientTruth(_Message):
     tau_patient: Vec3
 
 
+class RobotLinkStatus(_Message):
+    """A real robot's link (FRI backend only), about 50 Hz and at every change of its states: the robot's session
+    state, connection quality and safety state as FRI names them, the send period (ms), and the counts so far of
+    monitoring messages received and lost, duplicate, stale (out of order) and refused datagrams, and answers late
+    (more than half a period after their message was due; the latest lateness in us)."""
+
+    session_state: str
+    quality: str
+    safety_state: str
+    send_period_ms: int
+    received: int
+    lost: int
+    duplicates: int
+    out_of_order: int
+    refused: int
+    late_answers: int
+    answer_late_us: float
+
+
 # topic -> model: the session log's channels
 CHANNELS: dict[str, type[_Message]] = {
     "/joint_state": JointState,
@@ -132,4 +151,5 @@ CHANNELS: dict[str, type[_Message]] = {
     "/timing": Timing,
     "/events": Event,
     "/patient/truth": PatientTruth,
+    "/robot/link": RobotLinkStatus,
 }

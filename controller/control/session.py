@@ -14,17 +14,19 @@ import sys
 import threading
 import time
 from collections.abc import Callable
-from typing import Any
+from typing import Any, assert_never
 
 import numpy as np
 
 from controller.arm import arm_gravity_wrench, arm_segments
 from controller.backends import Backend
+from controller.control.backend_options import FriOptions, MujocoOptions
 from controller.control.channel import KEY_ENV, ChannelError, take_key_from_environment
 from controller.control.config import SessionConfig
 from controller.control.guard import CommandGuard
 from controller.control.law import SafetyController, TickResult
 from controller.control.loop import SessionOutcome, run_loop
+from controller.control.null_space import NullSpaceController
 from controller.control.records import TickMessageBuilder
 from controller.control.scheduling import enter_realtime, leave_realtime
 from controller.control.session_log import SessionLog, SessionLogError
@@ -43,20 +45,30 @@ def software_version() -> str:
 
 
 def make_backend(config: SessionConfig) -> Backend:
-    """The backend a config asks for (only the MuJoCo stand-in so far; the FRI bridge comes later)."""
-    from controller.backends.mujoco_backend import MujocoBackend
+    """The backend the config's options name: the MuJoCo stand-in, or a robot over FRI (the client starts
+    listening; the robot's first messages are waited for in the backend's first read_state)."""
+    options = config.backend
+    match options:
+        case FriOptions():
+            from controller.backends.fri.backend import FriBackend
 
-    p = config.patient
-    return MujocoBackend(
-        R_base_shoulder=np.array(p.R_base_shoulder),
-        p_base_shoulder=np.array(p.p_base_shoulder_m),
-        upper_arm_length_m=p.upper_arm_length_m,
-        body_mass_kg=p.body_mass_kg,
-        scenario=config.scenario,
-        rate_hz=config.rate_hz,
-        realtime=config.realtime,
-        seed=config.seed,
-    )
+            return FriBackend(options)
+        case MujocoOptions():
+            from controller.backends.mujoco_backend import MujocoBackend
+
+            p = config.patient
+            return MujocoBackend(
+                R_base_shoulder=np.array(p.R_base_shoulder),
+                p_base_shoulder=np.array(p.p_base_shoulder_m),
+                upper_arm_length_m=p.upper_arm_length_m,
+                body_mass_kg=p.body_mass_kg,
+                scenario=options.scenario,
+                rate_hz=config.rate_hz,
+                realtime=config.realtime,
+                seed=options.seed,
+            )
+        case _:
+            assert_never(options)
 
 
 def build_controller(config: SessionConfig, maps: StrainMapSet, robot: Any) -> SafetyController:
@@ -80,6 +92,7 @@ def build_controller(config: SessionConfig, maps: StrainMapSet, robot: Any) -> S
         dt=config.dt,
         arm_gravity=lambda R, pos: arm_gravity_wrench(R, pos, segments),
         offset_rate_deg_s=config.offset_rate_deg_s,
+        null_space=NullSpaceController(robot, config.null_space) if config.null_space.enabled else None,
     )
 
 
@@ -113,14 +126,15 @@ def run_session(
     start_ns = time.time_ns()
     metadata = {
         "profile": config.patient.name,
-        "scenario": config.scenario,
+        "scenario": config.backend.scenario if isinstance(config.backend, MujocoOptions) else "",
         "mode": config.mode,
         "threshold": json.dumps(config.threshold),
         "zone_method": config.zone_method,
         "maps_path": str(config.maps_path.resolve()),
         "maps_sha256": maps_hash,
         "rate_hz": str(config.rate_hz),
-        "backend": config.backend,
+        "backend": config.backend.kind,
+        "backend_options": config.backend.model_dump_json(),
         "software_version": software_version(),
         "start_ns": str(start_ns),
         "tendons": json.dumps(list(maps.tendons)),
