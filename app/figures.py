@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import math
 import os
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from pathlib import Path
 
 import matplotlib
@@ -17,6 +17,13 @@ import numpy as np
 from controller.atomic_file import atomic_write
 from controller.maps import StrainMapSet
 from controller.zones import ZoneSet, unsafe_mask
+
+
+def threshold_text(threshold: float | Mapping[str, float]) -> str:
+    """A threshold as a clinician reads it: "2.4 %", or per tendon "supraspinatus 2 %, infraspinatus 3 %"."""
+    if isinstance(threshold, Mapping):
+        return ", ".join(f"{tendon.replace('_', ' ')} {value:g} %" for tendon, value in threshold.items())
+    return f"{threshold:g} %"
 
 
 def plot_zones(
@@ -54,7 +61,7 @@ def plot_zones(
         ax.set_visible(False)
     if image is not None:
         fig.colorbar(image, ax=axes, label="max tendon strain (%)", shrink=0.8)
-    fig.suptitle(title or f"unsafe zones at threshold {zones.threshold} ({zones.method})")
+    fig.suptitle(title or f"unsafe zones at threshold {threshold_text(zones.threshold)} ({zones.method})")
     try:
         atomic_write(path, lambda out: fig.savefig(out, dpi=110, format="png"))
     finally:

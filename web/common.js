@@ -14,6 +14,38 @@ export class ApiError extends Error {
   }
 }
 
+// The words a clinician knows for the API's field names (others: the name with spaces)
+const FIELD_WORDS = {
+  overall_percent: "threshold",
+  per_tendon_percent: "threshold per tendon",
+  upper_arm_length_m: "upper arm length",
+  body_mass_kg: "body mass",
+  p_base_shoulder_m: "shoulder position",
+  mode_ar_deg: "held axial rotation (AR)",
+  mode_pe_deg: "held plane of elevation (PE)",
+  mode_se_deg: "held shoulder elevation (SE)",
+  ar_deg: "AR range",
+  pe_deg: "PE range",
+  se_deg: "SE range",
+  k_high_pos: "stiffness in a zone",
+  k_low_pos: "stiffness when safe",
+  k_high_rot: "rotational stiffness in a zone",
+  k_low_rot: "rotational stiffness when safe",
+  duration_s: "duration",
+  rate_hz: "control rate",
+  map_id: "strain maps",
+};
+
+/** One entry of a 422's detail as a clinician reads it: the field in words, then the message. */
+function fieldMessage(d) {
+  const parts = (d.loc || []).filter((p) => typeof p === "string" && !["body", "query", "path"].includes(p));
+  const msg = String(d.msg || "invalid");
+  if (!parts.length) return msg;
+  const name = parts[parts.length - 1];
+  if (msg.startsWith(`${name}:`) || msg.startsWith(`${parts.join(".")}:`)) return msg; // the server named it
+  return `${FIELD_WORDS[name] || name.replaceAll("_", " ")}: ${msg}`;
+}
+
 /** Call the API with the token: the JSON answer, or with `blob: true` the body as a Blob (a PNG, a file). Give
  * `json` for a JSON body or `body` for another (a FormData upload). ApiError with the server's message. */
 export async function api(path, options = {}) {
@@ -30,7 +62,7 @@ export async function api(path, options = {}) {
     try {
       const body = await response.json();
       if (body && typeof body.detail === "string") message = body.detail;
-      else if (body && Array.isArray(body.detail)) message = body.detail.map((d) => d.msg).join("; ");
+      else if (body && Array.isArray(body.detail)) message = body.detail.map(fieldMessage).join("; ");
     } catch (_) {
       /* not JSON: keep the status line */
     }

@@ -57,6 +57,11 @@ function onSubmit(form, action) {
   };
 }
 
+/** Ask before a destructive or unusual action (the browser's own dialog: keyboard and screen-reader ready). */
+function confirmed(question) {
+  return window.confirm(question);
+}
+
 function numberOrNull(value) {
   return value === null || value === "" ? null : Number(value);
 }
@@ -192,9 +197,21 @@ onSubmit($("#patient-form"), async (data) => {
 });
 
 // ---- one patient -----------------------------------------------------------------------------------------
+/** Empty every panel that shows one patient's data (summary, zone preview, errors), before another opens. */
+function clearPatientPanels() {
+  const summary = $("#summary");
+  summary.hidden = true;
+  summary.textContent = "";
+  clearPreview("");
+  document.querySelectorAll("#patient .error").forEach((box) => (box.textContent = ""));
+  $("#job").hidden = true;
+  shownSessions = "";
+}
+
 async function openPatient(id) {
-  selected = await api(`/api/patients/${id}`);
-  const p = selected;
+  const p = await api(`/api/patients/${id}`);
+  if (!selected || selected.id !== p.id) clearPatientPanels();
+  selected = p;
   $("#patient").hidden = false;
   $("#patient-title").textContent = `${p.name} (patient ${p.id})`;
   $("#patient-details").textContent =
@@ -206,7 +223,7 @@ async function openPatient(id) {
   form.reason.value = "";
   fillEditForm(p);
   await Promise.all([refreshHistory(), refreshSessions(), refreshMaps()]);
-  await preview().catch((e) => ($(".error", $("#zones-form")).textContent = e.message));
+  await showPreview();
   $("#patient").scrollIntoView({ behavior: "instant", block: "start" });
 }
 
@@ -228,9 +245,25 @@ onSubmit($("#threshold-form"), async (data) => {
     if (v !== null) per[t] = v;
   });
   const body = { overall_percent: Number(data.get("overall_percent")), per_tendon_percent: per, reason: data.get("reason") };
+  const warning = await noSafePoseWarning(body.overall_percent, per);
+  if (warning && !confirmed(`${warning}\n\nSave this threshold anyway?`)) return;
   await api(`/api/patients/${selected.id}/threshold`, { method: "PUT", json: body });
   await openPatient(selected.id);
 });
+
+/** The zone preview's warning (e.g. no safe pose left within the range of motion) for a threshold about to be
+ * saved; null when there is none or the patient has no maps to judge by. The preview takes one overall
+ * value: with per-tendon values the lowest of all is checked (a per-tendon value can only lower the safe set). */
+async function noSafePoseWarning(overall, perTendon) {
+  const lowest = Math.min(overall, ...Object.values(perTendon));
+  if (!Number.isFinite(lowest) || lowest <= 0) return null; // the server refuses it with its own message
+  try {
+    const zones = await api(`/api/patients/${selected.id}/zones?${new URLSearchParams({ threshold: String(lowest) })}`);
+    return zones.warning || null;
+  } catch (_) {
+    return null; // no maps yet: nothing to judge by
+  }
+}
 
 // ---- profile and range of motion ------------------------------------------------------------------------
 function parseNumbers(text, count, what) {
@@ -264,7 +297,12 @@ async function refreshMaps() {
       const actions = el("span");
       actions.append(
         button("Download", () => downloadFile(`/api/patients/${selected.id}/maps/${m.id}/file`, m.label || `maps-${m.id}.npz`)),
-        button("Delete", () => api(`/api/patients/${selected.id}/maps/${m.id}`, { method: "DELETE" }).then(refreshMaps)),
+        button("Delete", async () => {
+          if (!confirmed(`Delete strain maps ${m.id} (${m.label || "no label"})? Sessions that ran on them keep ` +
+            "their logs, but no new session can use them.")) return;
+          await api(`/api/patients/${selected.id}/maps/${m.id}`, { method: "DELETE" });
+          await mapsChanged();
+        }),
       );
       return row([String(m.id), m.label, m.levels.map((l) => l.activation).join(", "),
         `AR ${axisText(m.grid.ar)}, PE ${axisText(m.grid.pe)}, SE ${axisText(m.grid.se)}`,
@@ -314,18 +352,46 @@ onSubmit($("#generate-form"), async (data) => {
   const job = await api(`/api/patients/${selected.id}/maps/generate`, { method: "POST", json: body });
   const done = await followJob(job);
   if (done.status !== "succeeded") throw new Error(`job ${done.id} ${done.status}${done.error ? `: ${done.error}` : ""}`);
-  await refreshMaps();
+  await mapsChanged();
 });
 
 onSubmit($("#upload-form"), async (data) => {
   await api(`/api/patients/${selected.id}/maps`, { method: "POST", body: data });
   $("#upload-form").reset();
-  await refreshMaps();
+  await mapsChanged();
 });
 
+/** After an import, a generation or a deletion: the list, the session form's choice and the preview. */
+async function mapsChanged() {
+  await refreshMaps();
+  await showPreview();
+}
+
 // ---- zone preview ----------------------------------------------------------------------------------------
+/** No preview on screen: no image, `text` as the summary (e.g. why there is none). */
+function clearPreview(text) {
+  const image = $("#zones-image");
+  if (image.src) URL.revokeObjectURL(image.src);
+  image.removeAttribute("src");
+  image.hidden = true;
+  $("#zones-summary").textContent = text;
+}
+
+/** The preview of the open patient, or why there is none (no maps yet, no threshold) in its place. */
+async function showPreview() {
+  const box = $(".error", $("#zones-form"));
+  box.textContent = "";
+  try {
+    await preview();
+  } catch (e) {
+    clearPreview("No zone preview: see the message below.");
+    box.textContent = e.message;
+  }
+}
+
 async function preview() {
   if (!selected) return;
+  const patientId = selected.id;
   const form = $("#zones-form");
   const ar = Number(form.ar.value);
   $("#zones-ar-value").textContent = `${ar}°`;
@@ -333,12 +399,15 @@ async function preview() {
   if (form.threshold.value) query.set("threshold", form.threshold.value);
   const summaryQuery = new URLSearchParams(form.threshold.value ? { threshold: form.threshold.value } : {});
   const [zones, png] = await Promise.all([
-    api(`/api/patients/${selected.id}/zones?${summaryQuery}`),
-    api(`/api/patients/${selected.id}/zones.png?${query}`, { blob: true }),
+    api(`/api/patients/${patientId}/zones?${summaryQuery}`),
+    api(`/api/patients/${patientId}/zones.png?${query}`, { blob: true }),
   ]);
+  if (!selected || selected.id !== patientId) return; // another patient opened meanwhile: not theirs
   const image = $("#zones-image");
   if (image.src) URL.revokeObjectURL(image.src);
   image.src = URL.createObjectURL(png);
+  image.hidden = false;
+  image.alt = `Strain map of patient ${patientId} at AR ${ar}° with its unsafe zones`;
   const map = zones.maps.reduce((best, m) => (Math.abs(m.ar_deg - ar) < Math.abs(best.ar_deg - ar) ? m : best), zones.maps[0]);
   $("#zones-summary").textContent =
     `${zones.zone_count} zones on the ${zones.maps.length} maps the range of motion reaches at ` +
@@ -346,9 +415,9 @@ async function preview() {
     (zones.warning ? ` Warning: ${zones.warning}` : "");
 }
 
-onSubmit($("#zones-form"), () => preview());
+onSubmit($("#zones-form"), () => preview());  // an error shows in the form (onSubmit)
 $("#zones-form").ar.oninput = () => ($("#zones-ar-value").textContent = `${$("#zones-form").ar.value}°`);
-$("#zones-form").ar.onchange = () => preview().catch((e) => ($(".error", $("#zones-form")).textContent = e.message));
+$("#zones-form").ar.onchange = () => showPreview();
 
 // ---- sessions --------------------------------------------------------------------------------------------
 function showModeFields() {
@@ -376,7 +445,12 @@ onSubmit($("#session-form"), async (data) => {
     if (v !== null) body.stiffness[k] = v;
   });
   const created = await api("/api/sessions", { method: "POST", json: body });
-  await api(`/api/sessions/${created.id}/start`, { method: "POST" });
+  try {
+    await api(`/api/sessions/${created.id}/start`, { method: "POST" });
+  } catch (e) {
+    // it stays in the table, "created", with Start and Delete
+    throw new Error(`Session ${created.id} was created but not started: ${e.message}`);
+  }
   location.href = `/patient/${created.id}`;
 });
 
@@ -438,6 +512,19 @@ async function refreshSessions() {
       if (s.status === "running") actions.append(button("Pause", post("pause")));
       if (s.status === "paused") actions.append(button("Resume", post("resume")));
       if (["running", "paused"].includes(s.status)) actions.append(button("Stop", post("stop")));
+      if (s.status === "created") {
+        // never started (e.g. refused: the robot ran another session): start it now, or delete it
+        actions.append(
+          button("Start", async () => {
+            await post("start")();
+            location.href = `/patient/${s.id}`;
+          }),
+          button("Delete", async () => {
+            if (!confirmed(`Delete session ${s.id}? It never started: it has no log.`)) return;
+            await api(`/api/sessions/${s.id}`, { method: "DELETE" });
+          }),
+        );
+      }
       if (s.status !== "created") {
         actions.append(button("Download log", () => download(s.id)), button("Summary", () => showSummary(s.id)));
       }

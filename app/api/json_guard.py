@@ -24,6 +24,8 @@ from fastapi import Request
 from fastapi.exceptions import RequestValidationError
 from fastapi.responses import JSONResponse
 
+from app.core.errors import plain_message
+
 Scope = MutableMapping[str, Any]
 Message = MutableMapping[str, Any]
 Receive = Callable[[], Awaitable[Message]]
@@ -130,7 +132,7 @@ async def validation_error_handler(request: Request, exc: Exception) -> JSONResp
     detail = []
     for error in exc.errors():
         loc = [part if isinstance(part, (str, int)) else str(part) for part in error.get("loc", ())]
-        msg = str(error.get("msg", "invalid"))
+        msg = plain_message(str(error.get("msg", "invalid")))
         item: dict[str, Any] = {"loc": loc, "msg": msg if _echo(msg) else "invalid", "type": error.get("type", "")}
         if "input" in error and not _secret(loc) and _echo(error["input"]):
             item["input"] = error["input"]

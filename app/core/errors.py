@@ -35,3 +35,11 @@ class NotAuthenticated(ServiceError):
 
 class Forbidden(ServiceError):
     """The caller's role may not do this."""
+
+
+def plain_message(msg: str) -> str:
+    """Pydantic's message without its "Value error, " / "Assertion failed, " prefix (a clinician reads these)."""
+    for prefix in ("Value error, ", "Assertion failed, "):
+        if msg.startswith(prefix):
+            return msg[len(prefix) :]
+    return msg

@@ -8,7 +8,7 @@ from typing import Literal, Self, get_args
 
 from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
 
-from app.models.common import Finite
+from app.models.common import DisplayName, Finite
 from app.models.threshold import ThresholdBase
 from controller.body_size import BodyMass, UpperArmLength
 from controller.control.config import Matrix3, PatientPlacement, Vector3
@@ -55,7 +55,9 @@ class RangeOfMotion(BaseModel):
             name = f"{angle}_deg"
             r: AngleRange = getattr(self, name)
             if r.low < lo or r.high > hi:
-                raise ValueError(f"{name} must lie within {lo:g}..{hi:g} deg, got {r.low:g}..{r.high:g}")
+                raise ValueError(
+                    f"the {angle.upper()} range must lie within {lo:g}..{hi:g}°, got {r.low:g}..{r.high:g}° ({name})"
+                )
         return self
 
     def for_controller(self) -> ControllerRangeOfMotion:
@@ -72,7 +74,7 @@ class PatientBase(BaseModel):
 
     model_config = ConfigDict(extra="forbid")
 
-    name: str = Field(min_length=1, max_length=200, description="display name or pseudonym")
+    name: DisplayName = Field(description="display name or pseudonym: trimmed, 1..200 characters, no control ones")
     upper_arm_length_m: UpperArmLength
     body_mass_kg: BodyMass
     affected_side: Side = Field(description="the treated shoulder")
@@ -110,7 +112,7 @@ class PatientUpdate(BaseModel):
 
     model_config = ConfigDict(extra="forbid")
 
-    name: str | None = Field(default=None, min_length=1, max_length=200)
+    name: DisplayName | None = None
     upper_arm_length_m: UpperArmLength | None = None
     body_mass_kg: BodyMass | None = None
     affected_side: Side | None = None
@@ -122,6 +124,7 @@ class PatientUpdate(BaseModel):
 
 class PatientPublic(PatientBase):
     id: int
+    name: str = Field(description="display name or pseudonym")  # as stored: a record older than the rule still lists
     threshold: ThresholdBase | None = Field(description="the current threshold (null: none set yet)")
     archived: bool
     created_at: datetime = Field(description="UTC")

@@ -122,7 +122,10 @@ def get_maps(db: Session, patient_id: int, map_id: int) -> StrainMapFile:
 def latest_maps(db: Session, patient_id: int) -> StrainMapFile:
     rows = list_maps(db, patient_id)
     if not rows:
-        raise NotFound(f"patient {patient_id} has no strain maps; import some at POST .../maps", field="map_id")
+        raise NotFound(
+            f"patient {patient_id} has no strain maps yet: import a file or generate them under Strain maps",
+            field="map_id",
+        )
     return rows[-1]
 
 

@@ -11,10 +11,10 @@ from pathlib import Path
 from typing import Any
 
 from pydantic import ValidationError
-from sqlalchemy import select
+from sqlalchemy import delete, select
 from sqlalchemy.orm import Session
 
-from app.core.errors import Conflict, InvalidInput, NotFound
+from app.core.errors import Conflict, InvalidInput, NotFound, plain_message
 from app.models.patient import RangeOfMotion
 from app.models.sessions import ACTIVE, SessionCreate, SessionPublic
 from app.models.threshold import ThresholdBase
@@ -61,7 +61,7 @@ def _config(data: SessionCreate, profile: dict[str, Any], maps: Path, threshold:
     except ValidationError as exc:
         err = exc.errors()[0]
         field = ".".join(map(str, err["loc"])) or "body"
-        raise InvalidInput(f"{field}: {err['msg']}", field=f"body.{field}") from exc
+        raise InvalidInput(f"{field}: {plain_message(str(err['msg']))}", field=f"body.{field}") from exc
 
 
 def create_session(db: Session, data_dir: Path, maps_dir: Path, data: SessionCreate, by: str) -> SessionRecord:
@@ -94,6 +94,18 @@ def get_session(db: Session, session_id: int) -> SessionRecord:
     if row is None:
         raise NotFound(f"no session {session_id}", field="session_id")
     return row
+
+
+def delete_unstarted(db: Session, session_id: int) -> None:
+    """Delete a session that was never started (status `created`: no control process, no log). 409 for any other
+    status: a session that ran keeps its record and log. One conditional DELETE, so a start racing with it
+    either wins (409 here) or finds no session."""
+    row = get_session(db, session_id)
+    result = db.execute(delete(SessionRecord).where(SessionRecord.id == session_id, SessionRecord.status == "created"))
+    if getattr(result, "rowcount", 0) != 1:
+        db.rollback()
+        raise Conflict(f"session {session_id} is {row.status}; only a session that never started can be deleted")
+    db.commit()
 
 
 def list_sessions(db: Session, patient_id: int | None = None) -> list[SessionRecord]:

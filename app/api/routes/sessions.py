@@ -51,6 +51,15 @@ def read_session(session_id: SessionId, user: CurrentUser, db: DbDep) -> Session
     return sessions.to_public(row, row.summary)
 
 
+@router.delete(
+    "/{session_id}", status_code=status.HTTP_204_NO_CONTENT, responses={409: {"description": "it has started"}}
+)
+def delete_session(session_id: SessionId, _: SessionOperator, db: DbDep) -> None:
+    """Delete a session that never started (status `created`, e.g. one refused at start because the robot was
+    busy). A session that has started keeps its record and its log: 409."""
+    sessions.delete_unstarted(db, session_id)
+
+
 @router.post("/{session_id}/start", response_model=SessionPublic, responses={409: {"description": "busy"}})
 def start_session(session_id: SessionId, _: SessionOperator, context: ContextDep, db: DbDep) -> SessionPublic:
     """Launch the control process. 409 if the session is not `created` or its robot runs another session."""

@@ -40,7 +40,10 @@ def _inputs(
     elif patient.threshold is not None:
         value = ThresholdBase.model_validate(patient.threshold)
     else:
-        raise InvalidInput("threshold: the patient has no threshold yet; give ?threshold=", field="query.threshold")
+        raise InvalidInput(
+            "threshold: this patient has no threshold yet: set one under Threshold (or give one for this preview)",
+            field="query.threshold",
+        )
     return row, value, RangeOfMotion.model_validate(patient.range_of_motion)
 
 

@@ -1,0 +1,181 @@
+"""The dashboard's defects a clinic meets (issue 13, section 1), each in a real headless Chromium against a real
+server: only the open patient's data on screen, trimmed names, a session refused at start can be started or
+deleted, destructive actions ask first, a threshold with no safe pose asks, and messages in a clinician's words."""
+
+from __future__ import annotations
+
+from collections.abc import Iterator
+from typing import Any
+
+import httpx
+import pytest
+from api_server import ADMIN_PASSWORD, DEMO_MAPS, ServerProcess, patient_body
+from browser import Page, chromium  # noqa: F401  (a fixture)
+from test_api_sessions import wait_status
+
+pytest_plugins = ("conftest_api",)
+ENDED = ("finished", "failed", "safe_state")
+# simulated as fast as it goes and stopped by the test: it keeps the robot busy without deadlines
+BUSY = {"patient_id": 1, "scenario": "exp3", "realtime": False, "duration_s": 3600.0, "rate_hz": 200.0}
+
+
+@pytest.fixture
+def page(chromium: Any) -> Iterator[Page]:  # noqa: F811
+    p = Page(chromium)
+    yield p
+    p.close()
+
+
+def open_dashboard(page: Page, server: ServerProcess, patient_id: int) -> None:
+    page.page.goto(f"{server.url}/?patient={patient_id}")
+    page.login("clinician", ADMIN_PASSWORD)
+    page.page.wait_for_selector(f"#patient-title:text('(patient {patient_id})')")
+
+
+def open_patient(page: Page, patient_id: int) -> None:
+    """Open another patient from the patient list, as a clinician does."""
+    page.page.locator(f"#patients tbody tr:has(td:first-child:text-is('{patient_id}'))").get_by_role("button").click()
+    page.page.wait_for_selector(f"#patient-title:text('(patient {patient_id})')")
+
+
+def test_only_the_open_patients_data_is_on_screen(page: Page, server: ServerProcess, api: httpx.Client) -> None:
+    # a finished session of the demo patient, whose summary the clinician looks at
+    sid = api.post("/api/sessions", json=BUSY | {"duration_s": 1.0}).json()["id"]
+    assert api.post(f"/api/sessions/{sid}/start").status_code == 200
+    wait_status(api, sid, ENDED, timeout_s=60)
+    fresh = api.post("/api/patients", json=patient_body(name="No Maps Yet", threshold={"overall_percent": 2.4})).json()
+
+    open_dashboard(page, server, 1)
+    page.page.wait_for_function("document.getElementById('zones-image').naturalWidth > 100", timeout=20000)
+    assert "zones on the" in page.page.locator("#zones-summary").inner_text()
+    row = f"#sessions tr[data-session='{sid}']"
+    page.page.locator(row).get_by_role("button", name="Summary").click()
+    page.page.wait_for_selector(f"#summary:has-text('Session {sid}')")
+
+    open_patient(page, fresh["id"])  # no maps: nothing of the demo patient may stay
+    page.page.wait_for_selector("#zones-form .error:has-text('no strain maps yet')")
+    assert "zones on the" not in page.page.locator("#zones-summary").inner_text()
+    assert page.page.locator("#zones-image").is_hidden()
+    assert page.page.locator("#summary").is_hidden() and page.page.locator("#summary").inner_text() == ""
+    assert "POST" not in page.page.locator("#zones-form .error").inner_text()  # the clinician's words
+    page.errors.clear()  # the 404s of the preview in the console: expected
+
+    # maps imported through the form: the preview appears without reopening the patient
+    page.page.locator("#upload-form [name=file]").set_input_files(str(DEMO_MAPS))
+    page.page.locator("#upload-form button[type=submit]").click()
+    page.page.wait_for_function("document.getElementById('zones-image').naturalWidth > 100", timeout=30000)
+    assert "zones on the" in page.page.locator("#zones-summary").inner_text()
+    assert page.page.locator("#zones-form .error").inner_text() == ""
+    assert page.external == [] and page.errors == []
+
+
+@pytest.mark.parametrize("name", ["   ", "\t", "a\x00b", "line\nbreak"])
+def test_a_blank_name_or_one_with_control_characters_is_refused(api: httpx.Client, name: str) -> None:
+    response = api.post("/api/patients", json=patient_body(name=name))
+    assert response.status_code == 422, response.text
+    assert response.json()["detail"][0]["loc"][-1] == "name"
+    one = api.post("/api/patients", json=patient_body()).json()
+    assert api.patch(f"/api/patients/{one['id']}", json={"name": name}).status_code == 422
+    assert api.get(f"/api/patients/{one['id']}").json()["name"] == one["name"]  # unchanged
+
+
+def test_a_name_is_stored_trimmed(api: httpx.Client) -> None:
+    made = api.post("/api/patients", json=patient_body(name="  Ann Example  ")).json()
+    assert made["name"] == "Ann Example"
+
+
+def test_a_session_refused_at_start_can_be_started_later_or_deleted(
+    page: Page, server: ServerProcess, api: httpx.Client
+) -> None:
+    busy = api.post("/api/sessions", json=BUSY).json()["id"]
+    assert api.post(f"/api/sessions/{busy}/start").status_code == 200
+    try:
+        open_dashboard(page, server, 1)
+        sf = page.page.locator("#session-form")
+        sf.locator("[name=realtime]").uncheck()
+        sf.locator("button[type=submit]").click()
+        page.page.wait_for_selector("#session-form .error:has-text('created but not started')")
+        assert f"runs session {busy}" in page.page.locator("#session-form .error").inner_text()
+        refused = max(s["id"] for s in api.get("/api/sessions?patient_id=1").json())
+        assert api.get(f"/api/sessions/{refused}").json()["status"] == "created"
+        row = f"#sessions tr[data-session='{refused}']"
+        page.page.wait_for_selector(f"{row} >> text=Start")
+        page.errors.clear()  # the 409 in the console: expected
+        # a session that ran cannot be deleted; the refused one can, after a confirmation
+        assert api.delete(f"/api/sessions/{busy}").status_code == 409
+        page.page.once("dialog", lambda d: d.dismiss())
+        page.page.locator(row).get_by_role("button", name="Delete").click()
+        page.page.wait_for_timeout(500)
+        assert api.get(f"/api/sessions/{refused}").status_code == 200  # dismissed: kept
+        page.page.once("dialog", lambda d: d.accept())
+        page.page.locator(row).get_by_role("button", name="Delete").click()
+        page.page.wait_for_selector(row, state="detached", timeout=10000)
+        assert api.get(f"/api/sessions/{refused}").status_code == 404
+    finally:
+        api.post(f"/api/sessions/{busy}/stop")
+        wait_status(api, busy, ENDED)
+    assert page.external == [] and page.errors == []
+
+
+def test_deleting_maps_asks_first(
+    page: Page, server: ServerProcess, patient_with_maps: tuple[dict[str, Any], dict[str, Any]], api: httpx.Client
+) -> None:
+    patient, maps = patient_with_maps
+    open_dashboard(page, server, int(patient["id"]))
+    row = f"#maps tbody tr:has(td:text-is('{maps['id']}'))"
+    questions: list[str] = []
+    page.page.once("dialog", lambda d: (questions.append(d.message), d.dismiss()))
+    page.page.locator(row).get_by_role("button", name="Delete").click()
+    page.page.wait_for_timeout(500)
+    assert questions and "Delete strain maps" in questions[0]
+    assert len(api.get(f"/api/patients/{patient['id']}/maps").json()) == 1  # dismissed: kept
+    page.page.once("dialog", lambda d: d.accept())
+    page.page.locator(row).get_by_role("button", name="Delete").click()
+    page.page.wait_for_selector(row, state="detached", timeout=10000)
+    assert api.get(f"/api/patients/{patient['id']}/maps").json() == []
+    page.page.wait_for_selector("#zones-form .error:has-text('no strain maps yet')")  # the preview follows
+    page.errors.clear()  # the preview's 404s: expected
+    assert page.external == [] and page.errors == []
+
+
+def test_a_threshold_that_leaves_no_safe_pose_asks_first(
+    page: Page, server: ServerProcess, patient_with_maps: tuple[dict[str, Any], dict[str, Any]], api: httpx.Client
+) -> None:
+    patient, _maps = patient_with_maps
+    assert api.put(f"/api/patients/{patient['id']}/threshold", json={"overall_percent": 2.4}).status_code == 200
+    before = 2.4
+    warning = api.get(f"/api/patients/{patient['id']}/zones", params={"threshold": 0.1}).json()["warning"]
+    assert warning, "0.1 % should leave no safe pose on the demo maps"
+    open_dashboard(page, server, int(patient["id"]))
+    tf = page.page.locator("#threshold-form")
+    tf.locator("[name=overall_percent]").fill("0.1")
+    questions: list[str] = []
+    page.page.once("dialog", lambda d: (questions.append(d.message), d.dismiss()))
+    tf.locator("button[type=submit]").click()
+    page.page.wait_for_timeout(1500)
+    assert questions and "anyway" in questions[0]
+    assert api.get(f"/api/patients/{patient['id']}/threshold").json()["overall_percent"] == before  # not saved
+    # a threshold that leaves safe poses is saved with no question
+    tf.locator("[name=overall_percent]").fill("3")
+    tf.locator("[name=reason]").fill("week 8")
+    tf.locator("button[type=submit]").click()
+    page.page.wait_for_selector("#threshold-history li:text('week 8')")
+    assert api.get(f"/api/patients/{patient['id']}/threshold").json()["overall_percent"] == 3.0
+    assert page.external == [] and page.errors == []
+
+
+def test_messages_name_the_field_in_a_clinicians_words(
+    page: Page, server: ServerProcess, patient: dict[str, Any], api: httpx.Client
+) -> None:
+    body = {"range_of_motion": {"pe_deg": {"low": -30, "high": 160}}}
+    detail = api.patch(f"/api/patients/{patient['id']}", json=body).json()["detail"]
+    assert "Value error" not in detail[0]["msg"] and detail[0]["msg"].startswith("the PE range must lie within")
+    open_dashboard(page, server, int(patient["id"]))
+    page.page.locator("#edit-patient summary").click()
+    page.page.locator("#edit-form [name=pe_deg]").fill("-30, 160")
+    page.page.locator("#edit-form button[type=submit]").click()
+    page.page.wait_for_selector("#edit-form .error:not(:empty)")
+    text = page.page.locator("#edit-form .error").inner_text()
+    assert text.startswith("range of motion: the PE range must lie within -20..160°"), text
+    assert "Value error" not in text and "{" not in text
+    page.errors.clear()  # the 422 in the console: expected
