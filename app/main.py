@@ -22,6 +22,7 @@ from fastapi import FastAPI
 
 from app.api import errors
 from app.api.context import AppContext
+from app.api.request_gate import RequestGate
 from app.api.router import api_router
 from app.api.routes import viewer, viewer_proxy, web
 from app.core import data_dir
@@ -151,4 +152,5 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     app.include_router(viewer_proxy.router)
     app.mount(web.DOCS_ASSETS, web.swagger_assets, name="docs-assets")
     app.mount("/web", web.WebFiles(), name="web")
+    app.add_middleware(RequestGate)  # added last: outermost, before any body is read (app/api/request_gate.py)
     return app

@@ -28,6 +28,7 @@ PatientId = Annotated[int, Path(ge=1, le=MAX_ID, description="patient id")]
 MapId = Annotated[int, Path(ge=1, le=MAX_ID, description="strain-map set id")]
 
 _bearer = OAuth2PasswordBearer(tokenUrl="/api/auth/token", auto_error=False)
+TOKEN_REQUIRED = "a bearer token is required: log in at POST /api/auth/token"
 
 
 def get_context(request: Request) -> AppContext:
@@ -49,7 +50,7 @@ DbDep = Annotated[Session, Depends(get_db)]
 def user_from_token(context: AppContext, db: Session, token: str | None) -> User:
     """The active user a bearer token names; NotAuthenticated otherwise (also used by WebSocket routes)."""
     if not token:
-        raise NotAuthenticated("a bearer token is required: log in at POST /api/auth/token")
+        raise NotAuthenticated(TOKEN_REQUIRED)
     claims = decode_token(token, context.secret)
     try:
         user_id = int(claims["sub"])
