@@ -4,6 +4,7 @@ deleted, destructive actions ask first, a threshold with no safe pose asks, and 
 
 from __future__ import annotations
 
+import time
 from collections.abc import Iterator
 from typing import Any
 
@@ -179,3 +180,58 @@ def test_messages_name_the_field_in_a_clinicians_words(
     assert text.startswith("range of motion: the PE range must lie within -20..160°"), text
     assert "Value error" not in text and "{" not in text
     page.errors.clear()  # the 422 in the console: expected
+
+
+def test_the_session_screen_has_stop_pause_resume_and_the_threshold(
+    page: Page, server: ServerProcess, api: httpx.Client
+) -> None:
+    sid = api.post("/api/sessions", json=BUSY).json()["id"]
+    assert api.post(f"/api/sessions/{sid}/start").status_code == 200
+    try:
+        page.page.goto(f"{server.url}/patient/{sid}")
+        page.login("clinician", ADMIN_PASSWORD)
+        stop = page.page.locator("#controls #stop")
+        stop.wait_for(state="visible", timeout=20000)
+        box = stop.bounding_box()
+        assert box is not None and box["height"] >= 44 and box["width"] >= 120  # large: a target hit in a hurry
+        page.page.mouse.wheel(0, 2000)  # scrolled down: still in view (sticky)
+        page.page.wait_for_timeout(300)
+        assert stop.is_visible() and (stop.bounding_box() or {"y": -1})["y"] >= 0
+        page.page.locator("#controls #pause").click()
+        wait_status(api, sid, ("paused",), timeout_s=10)
+        page.page.locator("#controls #resume").wait_for(state="visible", timeout=10000)
+        page.page.locator("#controls #resume").click()
+        wait_status(api, sid, ("running",), timeout_s=10)
+        page.page.locator("#session-threshold").fill("3")
+        page.page.locator("#session-threshold-form button[type=submit]").click()
+        deadline = time.monotonic() + 10
+        while api.get(f"/api/sessions/{sid}").json()["threshold"]["overall_percent"] != 3.0:
+            assert time.monotonic() < deadline, api.get(f"/api/sessions/{sid}").json()["threshold"]
+            time.sleep(0.2)
+        stop.click()
+        done = wait_status(api, sid, ENDED, timeout_s=30)
+        assert done["reason"] == "operator stop", done
+        page.page.locator("#controls").wait_for(state="hidden", timeout=10000)
+        page.page.wait_for_selector("#banner:has-text('Session ended')")
+    finally:
+        api.post(f"/api/sessions/{sid}/stop")
+        wait_status(api, sid, ENDED)
+    assert page.external == [] and page.errors == []
+
+
+def test_a_patient_sees_no_session_controls(page: Page, server: ServerProcess, api: httpx.Client) -> None:
+    made = api.post("/api/users", json={"username": "controls-patient", "password": "a-long-patient-pw",
+                                        "role": "patient", "patient_id": 1})  # fmt: skip
+    assert made.status_code in (201, 409), made.text
+    sid = api.post("/api/sessions", json=BUSY).json()["id"]
+    assert api.post(f"/api/sessions/{sid}/start").status_code == 200
+    try:
+        page.page.goto(f"{server.url}/patient/{sid}")
+        page.login("controls-patient", "a-long-patient-pw")
+        page.page.wait_for_function("window.cuffguardView && window.cuffguardView.messages > 5", timeout=20000)
+        page.page.wait_for_timeout(500)
+        assert page.page.locator("#controls").is_hidden()
+    finally:
+        api.post(f"/api/sessions/{sid}/stop")
+        wait_status(api, sid, ENDED)
+    assert page.external == [] and page.errors == []

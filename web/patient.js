@@ -261,6 +261,7 @@ function updateReadout(m) {
 
 function showEnded(row) {
   stats.ended = true;
+  document.getElementById("controls").hidden = true; // nothing left to command
   const banner = document.getElementById("banner");
   banner.className = "banner stopped";
   banner.textContent = `Session ended: ${row.status}${row.reason ? ` (${row.reason})` : ""}`;
@@ -307,6 +308,55 @@ function onMessage(m) {
     while (trail.length && trail[0].t < m.t - TRAIL_S) trail.shift();
   }
   updateReadout(m);
+  updateControls(m.state);
+}
+
+// ---- the clinician's controls: Pause / Resume / Stop and the session's threshold (API calls, audited there) --
+let controlsShown = false;
+
+function updateControls(state) {
+  if (!controlsShown || stats.ended) return;
+  const paused = state === "paused";
+  document.getElementById("pause").hidden = paused;
+  document.getElementById("resume").hidden = !paused;
+}
+
+async function command(button, what) {
+  const box = document.getElementById("controls-error");
+  box.textContent = "";
+  button.disabled = true;
+  try {
+    await api(`/api/sessions/${sessionId}/${what}`, { method: "POST" });
+  } catch (e) {
+    box.textContent = `${what}: ${e.message}`;
+  } finally {
+    button.disabled = false;
+  }
+}
+
+async function offerControls() {
+  const me = await api("/api/users/me");
+  if (!["clinician", "service"].includes(me.role) || stats.ended) return;
+  controlsShown = true;
+  document.getElementById("controls").hidden = false;
+  for (const what of ["stop", "pause", "resume"]) {
+    const button = document.getElementById(what);
+    button.onclick = () => command(button, what);
+  }
+  const form = document.getElementById("session-threshold-form");
+  form.overall_percent.value = String(view.threshold.overall_percent);
+  form.onsubmit = async (event) => {
+    event.preventDefault();
+    const box = document.getElementById("controls-error");
+    box.textContent = "";
+    const body = { overall_percent: Number(form.overall_percent.value), per_tendon_percent: view.threshold.per_tendon_percent || {} };
+    try {
+      await api(`/api/sessions/${sessionId}/threshold`, { method: "PUT", json: body });
+    } catch (e) {
+      box.textContent = `threshold: ${e.message}`;
+    }
+  };
+  updateControls(session.status);
 }
 
 function connect() {
@@ -361,6 +411,7 @@ async function start() {
   requestAnimationFrame(loop);
   if (ENDED.has(session.status)) showEnded(session);
   else connect();
+  offerControls().catch((e) => (stats.error = `controls: ${e.message}`));
   offer3d().catch((e) => (stats.error = `3D view: ${e.message}`));
 }
 
