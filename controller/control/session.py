@@ -50,9 +50,16 @@ def make_backend(config: SessionConfig) -> Backend:
     options = config.backend
     match options:
         case FriOptions():
-            from controller.backends.fri.backend import FriBackend
+            from controller.backends.fri import FriBackend
 
-            return FriBackend(options)
+            return FriBackend(
+                options.port,
+                options.robot_host,
+                send_period_ms=options.send_period_ms,
+                receive_multiplier=options.receive_multiplier,
+                timeout_s=options.timeout_s,
+                connect_timeout_s=options.connect_timeout_s,
+            )
         case MujocoOptions():
             from controller.backends.mujoco_backend import MujocoBackend
 

@@ -6,8 +6,11 @@ errors     FriDecodeError (bytes that are not a FRI message), FriIdentifierError
 protocol   constants, enums, MonitoringMessage / CommandMessage and their encoder/decoder (hand-written)
 client     FriClient: the UDP client side (receive with a timeout, answer by session state, counters, stats)
 emulator   the robot side over real UDP, backed by the MuJoCo stand-in, with injectable faults
+backend    FriBackend: the robot over FRI as a Backend and RobotLink of the control loop (torque mode, faults ->
+           BackendError with the reason; the safe state stops commanding); velocity: the joint-velocity estimate
 """
 
+from controller.backends.fri.backend import FriBackend
 from controller.backends.fri.errors import FAULT_REASONS, FaultReason, FriDecodeError, FriFault, FriIdentifierError
 from controller.backends.fri.protocol import (
     COMMAND_MESSAGE_ID,
@@ -37,6 +40,7 @@ __all__ = [
     "ControlMode",
     "DriveState",
     "FaultReason",
+    "FriBackend",
     "FriDecodeError",
     "FriFault",
     "FriIdentifierError",
