@@ -145,11 +145,14 @@ def test_a_threshold_that_leaves_no_safe_pose_asks_first(
     patient, _maps = patient_with_maps
     assert api.put(f"/api/patients/{patient['id']}/threshold", json={"overall_percent": 2.4}).status_code == 200
     before = 2.4
-    warning = api.get(f"/api/patients/{patient['id']}/zones", params={"threshold": 0.1}).json()["warning"]
-    assert warning, "0.1 % should leave no safe pose on the demo maps"
+    # a range of motion of high strain (AR 60..90, PE 100..160, SE 0..30): at 1 % no safe pose is left in it
+    rom = {"ar_deg": {"low": 60, "high": 90}, "pe_deg": {"low": 100, "high": 160}, "se_deg": {"low": 0, "high": 30}}
+    assert api.patch(f"/api/patients/{patient['id']}", json={"range_of_motion": rom}).status_code == 200
+    warning = api.get(f"/api/patients/{patient['id']}/zones", params={"threshold": 1.0}).json()["warning"]
+    assert warning, "1 % should leave no safe pose in that range on the demo maps"
     open_dashboard(page, server, int(patient["id"]))
     tf = page.page.locator("#threshold-form")
-    tf.locator("[name=overall_percent]").fill("0.1")
+    tf.locator("[name=overall_percent]").fill("1")
     questions: list[str] = []
     page.page.once("dialog", lambda d: (questions.append(d.message), d.dismiss()))
     tf.locator("button[type=submit]").click()

@@ -326,7 +326,8 @@ async function command(button, what) {
   box.textContent = "";
   button.disabled = true;
   try {
-    await api(`/api/sessions/${sessionId}/${what}`, { method: "POST" });
+    const row = await api(`/api/sessions/${sessionId}/${what}`, { method: "POST" });
+    updateControls(row.status); // at once; the telemetry's state follows
   } catch (e) {
     box.textContent = `${what}: ${e.message}`;
   } finally {
