@@ -7,10 +7,12 @@ import json
 import socket
 import threading
 import time
+from pathlib import Path
 from urllib.parse import urlsplit
 
 import httpx
 from api_server import ServerProcess
+from maps_bombs import write_zip_bomb
 
 pytest_plugins = ("conftest_api",)
 
@@ -39,12 +41,21 @@ class RawRequest:
         try:
             while chunk := self.sock.recv(65536):
                 self.answer += chunk
-                if b"\r\n\r\n" in self.answer:
+                if self._complete():
                     self.answered.set()
         except OSError:
             pass
         self.answered.set()
         self.closed.set()
+
+    def _complete(self) -> bool:
+        head, sep, body = self.answer.partition(b"\r\n\r\n")
+        if not sep:
+            return False
+        lengths = [
+            line.split(b":", 1)[1] for line in head.lower().split(b"\r\n") if line.startswith(b"content-length:")
+        ]
+        return len(body) >= (int(lengths[0]) if lengths else 0)
 
     def send_until_answered(self, chunk: bytes, max_bytes: int) -> int:
         """Send `chunk` again and again until the answer comes, the server closes or `max_bytes` are sent; the
@@ -155,3 +166,32 @@ def test_a_body_within_the_limit_still_works(api: httpx.Client) -> None:
     assert api.post("/api/patients", content=b"{" + b" " * (2 * MiB) + b"}",
                     headers={"content-type": "application/json"}).status_code == 413  # fmt: skip
     assert httpx.post(f"{api.base_url}/api/patients", json={}).status_code == 401
+
+
+def test_a_zip_bomb_upload_gets_422_and_the_server_stays_small(
+    api: httpx.Client, server: ServerProcess, patient: dict[str, object], tmp_path: Path
+) -> None:
+    bomb = write_zip_bomb(tmp_path / "bomb.npz", 1 << 30)  # about 1 MB, 1 GiB when read
+    pid = server.proc.pid  # type: ignore[union-attr]
+    rss_before = _rss_bytes(pid)
+    peak = rss_before
+    done = threading.Event()
+
+    def watch() -> None:
+        nonlocal peak
+        while not done.is_set():
+            peak = max(peak, _rss_bytes(pid))
+            time.sleep(0.005)
+
+    watcher = threading.Thread(target=watch, daemon=True)
+    watcher.start()
+    try:
+        with open(bomb, "rb") as f:
+            r = api.post(f"/api/patients/{patient['id']}/maps", files={"file": ("bomb.npz", f)})
+    finally:
+        done.set()
+        watcher.join()
+    assert r.status_code == 422, r.text
+    assert "would expand to 1024 MiB" in r.json()["detail"][0]["msg"]
+    assert peak - rss_before < 100 * MiB
+    assert api.get(f"/api/patients/{patient['id']}/maps").json() == []
