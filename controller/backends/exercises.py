@@ -25,6 +25,9 @@ at the demo placement, docs/robot.md: PE about 20..130, SE 0..100). The sign of 
                   to high PE, down to the bottom edge (SE 3), across at low SE and back
     exp2          thesis III.C: PE, SE held at [60, 40] (fixed_position); AR explored from 22: out to +66, back
                   through 22 to -30, and back to 22
+    registration  a therapist moving the arm for the shoulder registration (controller.registration, in the
+                  transparent mode): from [0, 40, 25] up in the scapular plane to SE 95, across to PE 115, down
+                  to SE 25, back across at SE 60 with AR to -40 and +30, and once more diagonally (about 20 s)
     exp3          thesis III.D, like Fig. 10: from [-62, 94.5, 56] AR quickly to -34 (2.5 s) while PE rises to
                   102, slowly back to -62 while SE rises to 81 (PE 88), then on to AR -14 at [80, 30] and back
 """
@@ -118,6 +121,17 @@ EXERCISES: dict[str, Exercise] = {
             _m(22.0, 60.0, 40.0, 4.5, 1.0),
         ),
         repeat=2,
+    ),
+    "registration": Exercise(
+        (0.0, 40.0, 25.0),
+        (
+            _m(0.0, 40.0, 95.0, 3.0, 0.3),
+            _m(-20.0, 115.0, 95.0, 3.0, 0.3),
+            _m(-20.0, 115.0, 25.0, 3.0, 0.3),
+            _m(-40.0, 75.0, 60.0, 2.5, 0.3),
+            _m(30.0, 30.0, 60.0, 2.5, 0.3),
+            _m(0.0, 90.0, 85.0, 3.0, 0.5),
+        ),
     ),
     "exp3": Exercise(
         (-62.0, 94.5, 56.0),

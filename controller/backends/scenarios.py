@@ -5,7 +5,7 @@ patient_drive.PatientDrive): the target is what the patient wants, not where the
 they push with their bounded effort and give up after a while. Targets are smooth (C2) and stay inside the
 range of motion of the strain maps.
 
-    flexion, scaption, abduction, rotation_low, rotation_90, reach, exp1, exp2, exp3
+    flexion, scaption, abduction, rotation_low, rotation_90, reach, exp1, exp2, exp3, registration
              plans of moves at the patient's pace (exercises.py describes each); `target` is the plan when
              nothing stops the patient; the seed varies pace and goals (seed 0: as written)
     explore  random smooth targets (three sines per angle, seeded), AR -60..40, PE 30..110, SE 30..90
@@ -58,7 +58,7 @@ def _passive(t: float) -> np.ndarray:
 
 ScenarioName = Literal[
     "flexion", "scaption", "abduction", "rotation_low", "rotation_90", "reach", "exp1", "exp2", "exp3", "explore",
-    "passive",
+    "passive", "registration",
 ]  # fmt: skip
 SCENARIOS: tuple[ScenarioName, ...] = get_args(ScenarioName)
 

@@ -179,7 +179,7 @@ class SafetyController:
             )
             if w >= 1.0:
                 self._old_field = None
-        self._smooth_offset(safety.alpha - alpha)
+        self._smooth_offset(safety.alpha - alpha if self.mode.guides else np.zeros(3))  # transparent: no guidance
         alpha_ref = alpha + self._offset
         if not self._offset.any():
             # no guiding offset: the reference is the actual pose and twist, and the wrench is exactly zero

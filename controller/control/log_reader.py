@@ -6,6 +6,7 @@ no footer, maybe a torn last chunk) is read up to its last complete chunk; `trun
 
 from __future__ import annotations
 
+import json
 import struct
 from collections import defaultdict
 from dataclasses import dataclass, field
@@ -83,7 +84,8 @@ def read_log(path: str | Path) -> SessionLogData:
 def summarize(data: SessionLogData) -> dict[str, Any]:
     """The session in figures: duration, ticks, deadline misses, time in unsafe zones, maximum strain, maximum
     guiding shoulder torques, range of motion covered, safe-state entries, and the guidance: zone entries and
-    exits, time guided, depth past the safe reference, guiding torque (guidance_metrics.GuidanceFigures)."""
+    exits, time guided, depth past the safe reference, guiding torque (guidance_metrics.GuidanceFigures); of a
+    registration session (mode transparent) also the shoulder fit ("registration", registration_summary)."""
     t = data.times_s("/safety")
     unsafe = np.array([m["unsafe"] for _, m in data.messages.get("/safety", [])], dtype=bool)
     dt = np.diff(t, append=t[-1] + (np.median(np.diff(t)) if len(t) > 1 else 0.0)) if len(t) else np.zeros(0)
@@ -97,7 +99,7 @@ def summarize(data: SessionLogData) -> dict[str, Any]:
     n = min(len(t), len(angles), len(tau))
     guidance = guidance_figures(t[:n], unsafe[:n], angles[:n], raw[:n], tau[:n]).as_dict()
     session = data.metadata.get("session", {})
-    return {
+    summary = {
         "file": str(data.path),
         "complete": not data.truncated,
         "profile": session.get("profile", ""),
@@ -121,3 +123,18 @@ def summarize(data: SessionLogData) -> dict[str, Any]:
         "stop_reason": next((e["reason"] for e in reversed(events) if e["kind"] == "stop"), ""),
         "guidance": guidance,
     }
+    if session.get("mode") == "transparent":  # a registration session: the shoulder fit of its elbow path
+        summary["registration"] = _registration(data)
+    return summary
+
+
+def _registration(data: SessionLogData) -> dict[str, Any]:
+    """registration_summary of the log's elbow path (/arm/actual), beside the placement the session ran with."""
+    from controller.control.registration_summary import registration_summary
+
+    try:
+        patient = json.loads(data.attachments["config.json"])["patient"]
+        shoulder, length = patient["p_base_shoulder_m"], patient["upper_arm_length_m"]
+    except (KeyError, ValueError, TypeError):
+        shoulder, length = None, None
+    return registration_summary(data.field("/arm/actual", "position").reshape(-1, 3), shoulder, length)

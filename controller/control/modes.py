@@ -4,9 +4,13 @@
 - fixed_ar: AR held at `ar_deg` by stiffness; PE and SE free and guided on the map at ar_deg (exp 1).
 - fixed_position: PE and SE held at `pe_deg`, `se_deg` (their reference moved by the zones where that pose is
   unsafe on a map); AR free (exp 2).
-A mode only changes the pose the safety field is asked about: the actual angles with the held ones at their
-set values. The field's reference then holds them there (by the impedance stiffness, low while safe, high
-while unsafe) and guides the free ones. Angles in degrees.
+- transparent: no guidance at all (shoulder registration, controller.registration): the guiding offset stays
+  zero, so the impedance wrench is zero and the robot only carries the arm's weight, as it does in the other
+  modes whenever the pose is safe; the unsafe flag is still computed and shown. The hold (pause, safe state)
+  is the same as in every mode.
+Apart from transparent, a mode only changes the pose the safety field is asked about: the actual angles with
+the held ones at their set values. The field's reference then holds them there (by the impedance stiffness, low
+while safe, high while unsafe) and guides the free ones. Angles in degrees.
 """
 
 from __future__ import annotations
@@ -18,7 +22,7 @@ import numpy as np
 
 from controller.errors import ControllerError
 
-ModeName = Literal["free", "fixed_ar", "fixed_position"]
+ModeName = Literal["free", "fixed_ar", "fixed_position", "transparent"]
 MODES: tuple[ModeName, ...] = get_args(ModeName)
 
 
@@ -37,12 +41,17 @@ class ExerciseMode(NamedTuple):
     def checked(self) -> ExerciseMode:
         if self.kind not in MODES:
             raise ModeError(f"unknown exercise mode {self.kind!r}; available: {list(MODES)}")
-        needed = {"free": (), "fixed_ar": ("ar_deg",), "fixed_position": ("pe_deg", "se_deg")}[self.kind]
+        needed = {"fixed_ar": ("ar_deg",), "fixed_position": ("pe_deg", "se_deg")}.get(self.kind, ())
         for name in needed:
             value = getattr(self, name)
             if value is None or not math.isfinite(value):
                 raise ModeError(f"mode {self.kind} needs a finite {name}, got {value!r}")
         return self
+
+    @property
+    def guides(self) -> bool:
+        """False for transparent: the control law never guides (its guiding offset stays zero)."""
+        return self.kind != "transparent"
 
     def safety_input(self, alpha_deg: np.ndarray) -> np.ndarray:
         """The pose whose safety is checked: the actual one with the held angles at their set values."""
