@@ -238,3 +238,38 @@ def test_a_patient_sees_no_session_controls(page: Page, server: ServerProcess, a
         api.post(f"/api/sessions/{sid}/stop")
         wait_status(api, sid, ENDED)
     assert page.external == [] and page.errors == []
+
+
+def test_the_patient_view_says_why_the_arm_is_guided_in_words_and_shape(
+    page: Page, server: ServerProcess, api: httpx.Client
+) -> None:
+    # exp3 on the demo maps meets a zone near 1.8 s of session time and is guided out (docs/control.md)
+    sid = api.post("/api/sessions", json=BUSY | {"duration_s": 12.0}).json()["id"]
+    page.page.goto(f"{server.url}/patient/{sid}")
+    page.login("clinician", ADMIN_PASSWORD)
+    page.page.wait_for_selector("#banner")
+    assert api.post(f"/api/sessions/{sid}/start").status_code == 200
+    try:
+        page.page.wait_for_selector("#banner.unsafe:has-text('strain zone:')", timeout=30000)
+        text = page.page.locator("#banner").inner_text()
+        assert text.startswith("⚠ Guiding you back to a safe pose (strain zone: "), text
+        guiding_colour = page.page.eval_on_selector("#banner", "b => getComputedStyle(b).backgroundColor")
+        page.page.wait_for_selector("#banner.safe:has-text('✓ Safe')", timeout=30000)  # guided out (8.4 s)
+        safe_colour = page.page.eval_on_selector("#banner", "b => getComputedStyle(b).backgroundColor")
+        assert contrast(safe_colour, guiding_colour) >= 3.0, (safe_colour, guiding_colour)
+    finally:
+        api.post(f"/api/sessions/{sid}/stop")
+        wait_status(api, sid, ENDED)
+    assert page.external == [] and page.errors == []
+
+
+def contrast(a: str, b: str) -> float:
+    """WCAG 2 contrast ratio of two CSS rgb() colours."""
+
+    def luminance(css: str) -> float:
+        channels = [int(x) / 255 for x in css[css.index("(") + 1 : css.index(")")].split(",")[:3]]
+        lin = [c / 12.92 if c <= 0.03928 else ((c + 0.055) / 1.055) ** 2.4 for c in channels]
+        return 0.2126 * lin[0] + 0.7152 * lin[1] + 0.0722 * lin[2]
+
+    hi, lo = sorted((luminance(a), luminance(b)), reverse=True)
+    return (hi + 0.05) / (lo + 0.05)

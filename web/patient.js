@@ -249,14 +249,29 @@ function updateReadout(m) {
     setText("se", `${m.alpha[2].toFixed(0)}°`);
   }
   if (Number.isFinite(m.strain)) setText("strain", `${m.strain.toFixed(2)} %`);
-  let text = "Safe: move freely";
-  let kind = "";
-  if (m.state === "paused") [text, kind] = ["Paused", "stopped"];
-  else if (m.state === "holding") [text, kind] = ["Holding still (safe state)", "stopped"];
-  else if (m.state === "stopped") [text, kind] = ["Stopped", "stopped"];
-  else if (m.unsafe) [text, kind] = ["Guiding you back to a safe pose", "unsafe"];
+  // the state in words and a symbol, not by colour alone
+  let text = "✓ Safe: move freely";
+  let kind = "safe";
+  if (m.state === "paused") [text, kind] = ["❚❚ Paused", "stopped"];
+  else if (m.state === "holding") [text, kind] = ["■ Holding still (safe state)", "stopped"];
+  else if (m.state === "stopped") [text, kind] = ["■ Stopped", "stopped"];
+  else if (m.unsafe) [text, kind] = [`⚠ Guiding you back to a safe pose${reasonText(m.reason)}`, "unsafe"];
   banner.className = `banner ${kind}`;
   setText("banner", text);
+}
+
+const ANGLE_WORDS = { AR: "axial rotation", PE: "plane of elevation", SE: "shoulder elevation" };
+
+/** Why the arm is guided (the telemetry's reason): the zone's tendon, or the range limit passed. */
+function reasonText(reason) {
+  if (!reason) return "";
+  const parts = [];
+  if (reason.zone && reason.tendon) parts.push(`strain zone: ${reason.tendon.replace("_", " ")}`);
+  else if (reason.zone) parts.push("strain zone");
+  (reason.range || []).forEach((r) =>
+    parts.push(`range limit: ${ANGLE_WORDS[r.angle] || r.angle} ${r.side === "low" ? "below" : "above"} ${r.limit_deg}°`),
+  );
+  return parts.length ? ` (${parts.join("; ")})` : "";
 }
 
 function showEnded(row) {

@@ -13,6 +13,7 @@ from typing import Any
 import numpy as np
 import pinocchio as pin
 
+from controller.control.guidance_reason import guidance_reason
 from controller.control.law import SafetyController, TickResult
 from controller.control.strain_probe import StrainProbe
 from controller.shoulder import ShoulderFrame
@@ -79,6 +80,8 @@ def telemetry_message(
     controller: SafetyController, t_s: float, state: str, result: TickResult, zones_version: int, q: Any = None
 ) -> dict[str, Any]:
     """The decimated live message (UDP, then the server's WebSocket); q: the joint angles (rad), for 3D views."""
+    strain = controller.strain(result)
+    field = controller.field
     return {
         "t": t_s,
         "q": [] if q is None else [float(v) for v in q],
@@ -90,7 +93,11 @@ def telemetry_message(
         "map_index": result.safety.maps[0].index
         if result.safety.maps[0].weight >= result.safety.maps[1].weight
         else result.safety.maps[1].index,
-        "strain": float(np.max(controller.strain(result))),
+        "strain": float(np.max(strain)),
+        # why the arm is guided (None when safe): a zone and its tendon, or the range-of-motion limits passed
+        "reason": guidance_reason(
+            result.safety, result.alpha.tolist(), field.rom, strain, controller.probe.tendons, field.zones.threshold
+        ),
         "tau_shoulder": controller.shoulder_torques(result).tolist(),
         "force": result.wrench.F_base.tolist(),
         "zones_version": zones_version,
