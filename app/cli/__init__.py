@@ -7,11 +7,13 @@
     cuffguard reference ZONES AR PE SE  the safe reference for one pose
     cuffguard session run ...           one control session (MuJoCo stand-in) with its MCAP log
     cuffguard log summary|plot FILE     a session log in figures, or as the thesis-style figure
+    cuffguard robot check               listen to the robot over FRI, monitor only: what arrives, or what is wrong
+    cuffguard fri emulate ...           the robot side of FRI over UDP (MuJoCo stand-in), with injectable faults
 
 Every command validates its inputs and exits with status 2 and a one-line message on bad input; files are
 written atomically (temp file, then rename), so a failed run leaves nothing half-written.
 
-Modules, one per command group: safety (demo, zones, reference), maps, session, log, serve; common (input
+Modules, one per command group: safety (demo, zones, reference), maps, session, log, serve, robot, fri; common (input
 errors, argument types). `python -m app.cli` runs main (__main__.py), as the `cuffguard` script does.
 """
 
@@ -21,11 +23,12 @@ import argparse
 import sys
 from collections.abc import Sequence
 
-from app.cli import log, maps, safety, serve, session
+from app.cli import fri, log, maps, robot, safety, serve, session
 from app.cli.common import UsageError
 from controller.errors import ControllerError
 
-COMMAND_GROUPS = (safety, maps, session, log, serve)  # each module registers its commands with add_commands(sub)
+# each module registers its commands with add_commands(sub)
+COMMAND_GROUPS = (safety, maps, session, log, serve, robot, fri)
 
 
 def build_parser() -> argparse.ArgumentParser:

@@ -43,7 +43,8 @@ _U32 = 1 << 32
 class ClientStats:
     """What the client saw. received: accepted monitoring messages; answers: command messages sent;
     lost: sequence counters skipped; duplicates, stale (older than the last, dropped), foreign (other hosts,
-    ignored), undecodable datagrams; states: every session state in the order entered."""
+    ignored; their addresses in foreign_hosts), undecodable datagrams; states: every session state in the
+    order entered."""
 
     received: int = 0
     answers: int = 0
@@ -53,6 +54,7 @@ class ClientStats:
     foreign: int = 0
     undecodable: int = 0
     states: list[SessionState] = field(default_factory=list)
+    foreign_hosts: set[str] = field(default_factory=set)
 
 
 class FriClient:
@@ -137,6 +139,7 @@ class FriClient:
             data, addr = self._recv(deadline, wait_s)
             if self._robot_ip is not None and addr[0] != self._robot_ip:
                 self.stats.foreign += 1
+                self.stats.foreign_hosts.add(addr[0])
                 continue
             msg = self._decode(data)
             if msg is None or not self._in_sequence(msg):
