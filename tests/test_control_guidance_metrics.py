@@ -36,3 +36,16 @@ def test_depth_is_the_arm_direction_angle_not_the_map_distance_near_se_0() -> No
 def test_no_zone_no_figures() -> None:
     g = guidance_figures(np.arange(3.0), np.zeros(3, bool), np.zeros((3, 3)), np.zeros((3, 3)), np.zeros((3, 3)))
     assert g.entries == 0 and g.first_entry_s is None and describe(g.as_dict()) == "guidance: no zone entered"
+
+
+def test_time_guided_splits_into_zones_and_range_limits() -> None:
+    t = np.arange(8) * 0.25  # s
+    unsafe = np.array([0, 1, 1, 1, 0, 1, 1, 0], dtype=bool)
+    outside = np.array([0, 0, 0, 1, 0, 1, 1, 0], dtype=bool)  # ticks 3, 5, 6 beyond the range of motion
+    alpha = np.tile([0.0, 90.0, 30.0], (8, 1))
+    g = guidance_figures(t, unsafe, alpha, alpha, np.zeros((8, 3)), outside_rom=outside)
+    assert g.time_in_zones_s == pytest.approx(2 * 0.25) and g.time_at_range_limits_s == pytest.approx(3 * 0.25)
+    assert g.time_in_zones_s + g.time_at_range_limits_s == pytest.approx(g.time_guided_s)
+    assert "0.50 s by strain zones, 0.75 s at range limits" in describe(g.as_dict())
+    old = guidance_figures(t, unsafe, alpha, alpha, np.zeros((8, 3)))  # a log that does not say: no split
+    assert old.time_in_zones_s is None and "by strain zones" not in describe(old.as_dict())

@@ -4,7 +4,8 @@ From a session's per-tick arrays (the log's /safety, /shoulder/angles and /shoul
 
 - an entry is a tick where the safety check turns unsafe (either adjacent map) after a safe one, an exit the
   tick where it turns safe again; an episode runs from its entry to its exit (one still open at the end of the
-  log has no exit); time guided is the time spent unsafe;
+  log has no exit); time guided is the time spent unsafe, split into the time at a range-of-motion limit
+  (outside the range, in a zone or not) and the time in strain zones only (inside the range);
 - the depth past the safe reference on an unsafe tick is how far the arm is from the field's safe reference
   (reference_raw, before the offset smoothing): the angle between the two directions of the upper arm, in
   degrees (the arm's actual rotation, whatever the elevation), and, beside it, the Euclidean distance of
@@ -23,7 +24,9 @@ import numpy as np
 
 class GuidanceFigures(NamedTuple):
     """entries, exits; time_guided_s; episodes_s: each closed episode's length (entry to safe again), s;
-    deepest_deg (arm direction) and deepest_map_deg ([PE, SE]); peak_torque_nm, max_torque_step_nm."""
+    deepest_deg (arm direction) and deepest_map_deg ([PE, SE]); peak_torque_nm, max_torque_step_nm;
+    time_in_zones_s (unsafe inside the range of motion) and time_at_range_limits_s (outside it), None for a log
+    that does not say which."""
 
     entries: int
     exits: int
@@ -35,6 +38,8 @@ class GuidanceFigures(NamedTuple):
     deepest_map_deg: float
     peak_torque_nm: float
     max_torque_step_nm: float
+    time_in_zones_s: float | None = None
+    time_at_range_limits_s: float | None = None
 
     def as_dict(self) -> dict[str, object]:
         d = self._asdict()
@@ -58,10 +63,15 @@ def depth_deg(actual_deg: np.ndarray, reference_deg: np.ndarray) -> tuple[np.nda
 
 
 def guidance_figures(
-    t_s: np.ndarray, unsafe: np.ndarray, actual_deg: np.ndarray, reference_raw_deg: np.ndarray, tau_nm: np.ndarray
+    t_s: np.ndarray,
+    unsafe: np.ndarray,
+    actual_deg: np.ndarray,
+    reference_raw_deg: np.ndarray,
+    tau_nm: np.ndarray,
+    outside_rom: np.ndarray | None = None,
 ) -> GuidanceFigures:
     """The figures for (n,) tick times s, (n,) unsafe flags, (n, 3) actual and raw reference alpha deg, (n, 3)
-    shoulder torques Nm (all of the same ticks)."""
+    shoulder torques Nm, and (n,) outside-the-range-of-motion flags if known (all of the same ticks)."""
     t = np.asarray(t_s, dtype=float)
     u = np.asarray(unsafe, dtype=bool)
     n = len(t)
@@ -91,11 +101,25 @@ def guidance_figures(
         deepest_map_deg=deepest_map,
         peak_torque_nm=float(norm.max()),
         max_torque_step_nm=float(step.max()),
+        **_split(dt, u, outside_rom),
     )
+
+
+def _split(dt: np.ndarray, unsafe: np.ndarray, outside_rom: np.ndarray | None) -> dict[str, float | None]:
+    if outside_rom is None:
+        return {"time_in_zones_s": None, "time_at_range_limits_s": None}
+    out = np.asarray(outside_rom, dtype=bool)
+    return {"time_in_zones_s": float(np.sum(dt[unsafe & ~out])), "time_at_range_limits_s": float(np.sum(dt[out]))}
 
 
 def _count(n: int, one: str, many: str) -> str:
     return f"{n} {one if n == 1 else many}"
+
+
+def _split_text(g: dict[str, Any]) -> str:
+    if g.get("time_in_zones_s") is None:
+        return ""
+    return f" ({g['time_in_zones_s']:.2f} s by strain zones, {g['time_at_range_limits_s']:.2f} s at range limits)"
 
 
 def describe(figures: dict[str, object]) -> str:
@@ -110,7 +134,7 @@ def describe(figures: dict[str, object]) -> str:
     return (
         f"guidance: {_count(g['entries'], 'zone entry', 'zone entries')}, "
         f"{_count(g['exits'], 'guided exit', 'guided exits')} ({first}); "
-        f"guided {g['time_guided_s']:.2f} s; "
+        f"guided {g['time_guided_s']:.2f} s{_split_text(g)}; "
         f"deepest {g['deepest_deg']:.2f} deg past the safe reference ({g['deepest_map_deg']:.2f} deg on the map); "
         f"guiding torque up to {g['peak_torque_nm']:.2f} Nm, at most {g['max_torque_step_nm']:.3f} Nm per tick{longest}"
     )
