@@ -471,7 +471,10 @@ function guidanceLine(g) {
   const count = (n, one, many) => `${n} ${n === 1 ? one : many}`;
   return `guidance: ${count(g.entries, "zone entry", "zone entries")}, ${count(g.exits, "guided exit", "guided exits")} ` +
     `(first entry at ${g.first_entry_s.toFixed(2)} s, ` +
-    `${exit}); guided ${g.time_guided_s.toFixed(1)} s; deepest ${g.deepest_deg.toFixed(1)} deg past the safe reference; ` +
+    `${exit}); guided ${g.time_guided_s.toFixed(1)} s` +
+    (g.time_in_zones_s === null || g.time_in_zones_s === undefined ? "" :
+      ` (${g.time_in_zones_s.toFixed(1)} s by strain zones, ${g.time_at_range_limits_s.toFixed(1)} s at range limits)`) +
+    `; deepest ${g.deepest_deg.toFixed(1)} deg past the safe reference; ` +
     `guiding torque up to ${g.peak_torque_nm.toFixed(1)} Nm`;
 }
 
