@@ -106,7 +106,7 @@ def patient_body(**overrides: object) -> dict[str, object]:
         "upper_arm_length_m": 0.31,
         "body_mass_kg": 70.0,
         "affected_side": "left",
-        "p_base_shoulder_m": [0.0, 0.8, 0.7],
+        "p_base_shoulder_m": [0.0, 0.9, 0.8],  # the demo patient's: the robot reaches every scenario's start
         "R_base_shoulder": [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]],
         "notes": "created by the tests",
     }

@@ -86,5 +86,5 @@ def test_zone_preview_respects_range_of_motion(
     ars = [m["ar_deg"] for m in preview["maps"]]
     assert ars[0] <= -10.0 and ars[-1] >= 10.0 and len(ars) <= 8  # the reachable maps and their neighbours
     assert preview["range_of_motion"]["pe_deg"] == {"low": 0.0, "high": 120.0}
-    tiny = api.get(f"/api/patients/{patient['id']}/zones", params={"threshold": 0.01}).json()
+    tiny = api.get(f"/api/patients/{patient['id']}/zones", params={"threshold": 0.5}).json()  # the lowest allowed
     assert tiny["safe_pose_left"] is False and "no safe pose" in tiny["warning"]

@@ -20,6 +20,7 @@ from hypothesis.extra.numpy import arrays
 import controller.maps.file as strainmap_file
 from controller.errors import StrainMapError
 from controller.maps import TENDONS, StrainMapMeta, StrainMapSet
+from controller.strain_limits import MAP_STRAIN_PERCENT
 
 DEMO = Path(__file__).resolve().parents[1] / "profiles" / "demo"
 META = StrainMapMeta(model="test", activation=0.0, source="test", created="2024-01-01T00:00:00Z")
@@ -48,8 +49,8 @@ def strain_sets(draw: st.DrawFn) -> StrainMapSet:
         n, start = draw(st.integers(2, 4)), draw(st.integers(-90, 90))
         axes.append(start + draw(st.floats(0.1, 10.0)) * np.arange(n))
     tendons = draw(st.permutations(TENDONS))[: draw(st.integers(1, 4))]
-    finite = st.floats(allow_nan=False, allow_infinity=False)
-    strain = draw(arrays(np.float64, (*(a.size for a in axes), len(tendons)), elements=finite))
+    physical = st.floats(*MAP_STRAIN_PERCENT)  # every finite value a set may hold
+    strain = draw(arrays(np.float64, (*(a.size for a in axes), len(tendons)), elements=physical))
     created = draw(st.datetimes(timezones=st.just(UTC))).isoformat()
     meta = StrainMapMeta(
         model=draw(st.text(min_size=1)),
@@ -156,6 +157,14 @@ def test_load_gives_clear_errors_for_missing_foreign_newer_and_corrupt_files(tmp
         ({"se": [1.0]}, "at least 2 points"),
         ({"strain": np.zeros((5, 4, 6, 4))}, r"strain has shape \(5, 4, 6, 4\) but .* give \(5, 4, 6, 3\)"),
         ({"strain": np.full((5, 4, 6, 3), np.nan)}, "360 non-finite values, first at ar=-7.3, pe=0, se=-1"),
+        (
+            {"strain": np.full((5, 4, 6, 3), -1e308)},
+            r"360 values outside the physical range \[-100, 100\] %, first -1e\+308",
+        ),
+        (
+            {"strain": np.full((5, 4, 6, 3), 100.5)},
+            r"outside the physical range \[-100, 100\] %, first 100\.5 % at ar=",
+        ),
         ({"tendons": ("supraspinatus", "deltoid", "teres_minor")}, r"unknown tendon.*'deltoid'.*known"),
         ({"tendons": ("supraspinatus", "teres_minor", "supraspinatus")}, "duplicate tendon"),
         ({"tendons": ()}, "tendons is empty"),

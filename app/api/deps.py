@@ -21,11 +21,11 @@ from sqlalchemy.orm import Session
 from app.api.context import AppContext
 from app.core.errors import Forbidden, NotAuthenticated
 from app.core.security import decode_token, password_stamp
+from app.models.ids import ID_TEXT, MAX_ID
 from app.store.tables import User
 
-MAX_ID = 2**62
-PatientId = Annotated[int, Path(ge=1, le=MAX_ID, description="patient id")]
-MapId = Annotated[int, Path(ge=1, le=MAX_ID, description="strain-map set id")]
+PatientId = Annotated[int, ID_TEXT, Path(ge=1, le=MAX_ID, description="patient id")]
+MapId = Annotated[int, ID_TEXT, Path(ge=1, le=MAX_ID, description="strain-map set id")]
 
 _bearer = OAuth2PasswordBearer(tokenUrl="/api/auth/token", auto_error=False)
 TOKEN_REQUIRED = "a bearer token is required: log in at POST /api/auth/token"
@@ -92,5 +92,5 @@ def patient_reader(patient_id: PatientId, user: CurrentUser) -> User:
 PatientReader = Annotated[User, Depends(patient_reader)]
 
 
-SessionId = Annotated[int, Path(ge=1, le=MAX_ID, description="session id")]
+SessionId = Annotated[int, ID_TEXT, Path(ge=1, le=MAX_ID, description="session id")]
 SessionOperator = Annotated[User, Depends(require_role("clinician", "service"))]  # create, run, read any session

@@ -9,7 +9,7 @@ from typing import Literal, Self, get_args
 from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
 
 from app.models.common import DisplayName, Finite
-from app.models.threshold import ThresholdBase
+from app.models.threshold import ThresholdBase, ThresholdStored
 from controller.body_size import BodyMass, UpperArmLength
 from controller.control.config import Matrix3, PatientPlacement, Vector3
 from controller.errors import KinematicsError
@@ -125,7 +125,7 @@ class PatientUpdate(BaseModel):
 class PatientPublic(PatientBase):
     id: int
     name: str = Field(description="display name or pseudonym")  # as stored: a record older than the rule still lists
-    threshold: ThresholdBase | None = Field(description="the current threshold (null: none set yet)")
+    threshold: ThresholdStored | None = Field(description="the current threshold (null: none set yet)")
     archived: bool
     created_at: datetime = Field(description="UTC")
     updated_at: datetime = Field(description="UTC")

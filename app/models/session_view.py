@@ -6,7 +6,7 @@ from typing import Any
 
 from pydantic import BaseModel, Field
 
-from app.models.threshold import ThresholdBase
+from app.models.threshold import ThresholdStored
 
 
 class SessionView(BaseModel):
@@ -17,7 +17,7 @@ class SessionView(BaseModel):
     ar_deg: list[float] = Field(description="the maps' AR axis (one 2D map per value), degrees")
     pe_deg: list[float] = Field(description="PE axis, degrees")
     se_deg: list[float] = Field(description="SE axis, degrees")
-    threshold: ThresholdBase = Field(description="the session's current threshold")
+    threshold: ThresholdStored = Field(description="the session's current threshold")
     zone_method: str
     range_of_motion: dict[str, list[float]] = Field(description="ar_deg, pe_deg, se_deg: [low, high] degrees")
     strain_max: list[list[list[float]]] = Field(description="[ar][pe][se] max strain over the tendons, percent")

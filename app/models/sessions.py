@@ -8,9 +8,10 @@ from typing import Any, Literal, Self
 from pydantic import BaseModel, ConfigDict, Field, model_validator
 
 from app.models.common import Finite
-from app.models.threshold import ThresholdBase
+from app.models.ids import StrictId
+from app.models.threshold import ThresholdBase, ThresholdStored
 from controller.backends import ScenarioName
-from controller.control.config import StiffnessPos, StiffnessRot
+from controller.control.config import SessionConfig, StiffnessPos, StiffnessRot
 from controller.control.modes import ModeName
 from controller.safety import RangeOfMotion
 
@@ -32,12 +33,27 @@ class Stiffness(BaseModel):
     k_low_pos: StiffnessPos | None = Field(default=None, description="N/m, when safe")
     k_low_rot: StiffnessRot | None = Field(default=None, description="Nm/rad, when safe")
 
+    @model_validator(mode="after")
+    def _low_not_above_high(self) -> Self:
+        """k_low <= k_high for position and rotation, an unset one taken at its default: the law stiffens when
+        unsafe, never softens."""
+        for kind, unit in (("pos", "N/m"), ("rot", "Nm/rad")):
+            low, high = (getattr(self, f"k_{level}_{kind}") for level in ("low", "high"))
+            lo = low if low is not None else SessionConfig.model_fields[f"k_low_{kind}"].default
+            hi = high if high is not None else SessionConfig.model_fields[f"k_high_{kind}"].default
+            if lo > hi:
+                raise ValueError(
+                    f"k_low_{kind} ({lo:g} {unit}, when safe) must not exceed k_high_{kind} ({hi:g} {unit}, when"
+                    " unsafe): the robot stiffens in an unsafe zone, it never softens"
+                )
+        return self
+
 
 class SessionBase(BaseModel):
     model_config = ConfigDict(extra="forbid")
 
-    patient_id: int = Field(ge=1, le=2**62, description="the patient")
-    map_id: int | None = Field(default=None, ge=1, le=2**62, description="strain-map set; default: the newest")
+    patient_id: StrictId = Field(description="the patient")
+    map_id: StrictId | None = Field(default=None, description="strain-map set; default: the newest")
     threshold: ThresholdBase | None = Field(default=None, description="default: the patient's current threshold")
     mode: ModeName = Field(default="free", description="exercise mode")
     mode_ar_deg: Finite | None = Field(default=None, ge=THESIS_ROM.ar[0], le=THESIS_ROM.ar[1],
@@ -49,7 +65,7 @@ class SessionBase(BaseModel):
     stiffness: Stiffness = Field(default_factory=Stiffness)
     backend: Literal["mujoco", "fri"] = Field(default="mujoco", description="mujoco (the stand-in); fri: not yet")
     scenario: ScenarioName = Field(default="exp3", description="the simulated patient's behaviour (MuJoCo stand-in)")
-    seed: int = Field(default=0, ge=0, le=2**31, description="drives the 'explore' scenario")
+    seed: int = Field(default=0, ge=0, le=2**31, strict=True, description="drives the 'explore' scenario")
     duration_s: float = Field(default=30.0, gt=0, le=4 * 3600, description="seconds")
     rate_hz: float = Field(default=500.0, ge=200, le=1000, description="control rate, Hz")
     realtime: bool = Field(default=True, description="false: simulate as fast as possible")
@@ -70,7 +86,7 @@ class SessionCreate(SessionBase):
 class SessionPublic(SessionBase):
     id: int
     map_id: int | None = Field(description="the strain-map set used (null: deleted since)")
-    threshold: ThresholdBase | None
+    threshold: ThresholdStored | None  # type: ignore[assignment]  # as stored (older records too)
     robot: str = Field(description="the robot it runs on (one active session per robot)")
     status: SessionStatus
     reason: str = Field(description="why it ended (or failed), or what is wrong while it runs")

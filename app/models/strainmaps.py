@@ -8,7 +8,7 @@ from typing import Any
 from pydantic import BaseModel, Field
 
 from app.models.patient import RangeOfMotion
-from app.models.threshold import ThresholdBase
+from app.models.threshold import ThresholdStored
 from controller.zones import ZoneMethod
 
 
@@ -59,7 +59,7 @@ class MapZones(BaseModel):
 class ZonePreview(BaseModel):
     patient_id: int
     map_id: int
-    threshold: ThresholdBase
+    threshold: ThresholdStored
     method: ZoneMethod
     range_of_motion: RangeOfMotion
     safe_pose_left: bool = Field(description="false if some reachable map has no safe pose in the range of motion")

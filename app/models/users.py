@@ -9,6 +9,7 @@ from typing import Self
 from pydantic import BaseModel, ConfigDict, Field, model_validator
 
 from app.models.common import Role
+from app.models.ids import StrictId
 
 
 class LoginRequest(BaseModel):
@@ -30,7 +31,7 @@ class UserBase(BaseModel):
 
     username: str = Field(min_length=1, max_length=64, pattern=r"^[A-Za-z0-9_.-]+$")
     role: Role
-    patient_id: int | None = Field(default=None, description="the patient of a patient account (required then)")
+    patient_id: StrictId | None = Field(default=None, description="the patient of a patient account (required then)")
 
     @model_validator(mode="after")
     def _patient_link(self) -> Self:

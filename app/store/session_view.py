@@ -15,7 +15,7 @@ import numpy as np
 
 from app.core.errors import Conflict
 from app.models.session_view import SessionView
-from app.models.threshold import ThresholdBase
+from app.models.threshold import ThresholdStored
 from app.store.tables import SessionRecord
 from app.store.zone_preview import _load
 from controller.control.config import SessionConfig
@@ -39,7 +39,7 @@ def _strain_max(path: Path) -> tuple[list[list[list[float]]], float]:
 def session_view(row: SessionRecord) -> SessionView:
     """The view of `row` (any status). Conflict if its strain maps are gone or cannot be read."""
     config = SessionConfig.model_validate(row.config)
-    threshold = ThresholdBase.model_validate(row.request["threshold"])
+    threshold = ThresholdStored.model_validate(row.request["threshold"])
     path = Path(config.maps_path)
     try:
         maps = _load(path, None)

@@ -17,9 +17,9 @@ from sqlalchemy.orm import Session
 from app.core.errors import Conflict, InvalidInput, NotFound, plain_message
 from app.models.patient import RangeOfMotion
 from app.models.sessions import ACTIVE, SessionCreate, SessionPublic
-from app.models.threshold import ThresholdBase
 from app.store.maps import get_maps, latest_maps, stored_path
 from app.store.patients import control_profile, get_active_patient
+from app.store.session_checks import check_held_angles, check_reachable, patient_threshold
 from app.store.tables import SessionRecord, utc_now
 from controller.control.config import SessionConfig
 
@@ -72,8 +72,10 @@ def create_session(db: Session, data_dir: Path, maps_dir: Path, data: SessionCre
     maps = get_maps(db, patient.id, data.map_id) if data.map_id is not None else latest_maps(db, patient.id)
     if data.threshold is None and patient.threshold is None:
         raise InvalidInput(f"threshold: patient {patient.id} has none set; give one", field="body.threshold")
-    threshold = data.threshold or ThresholdBase.model_validate(patient.threshold)
+    threshold = data.threshold or patient_threshold(patient)
     rom = RangeOfMotion.model_validate(patient.range_of_motion)
+    check_held_angles(data, rom)
+    check_reachable(data, patient)
     request = data.model_dump(mode="json") | {"map_id": maps.id, "threshold": threshold.model_dump(mode="json")}
     row = SessionRecord(
         patient_id=patient.id, map_id=maps.id, robot=ROBOT[data.backend], status="created", reason="",

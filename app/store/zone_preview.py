@@ -17,7 +17,7 @@ from pathlib import Path
 from app.core.errors import InvalidInput
 from app.models.patient import RangeOfMotion
 from app.models.strainmaps import MapZones, ZonePreview
-from app.models.threshold import ThresholdBase
+from app.models.threshold import ThresholdStored
 from app.store.maps import stored_path
 from app.store.tables import StrainMapFile
 from controller import safety
@@ -36,12 +36,12 @@ def _load(path: Path, activation: float | None) -> StrainMapSet:
 @lru_cache(maxsize=64)
 def _zones(path: Path, activation: float | None, threshold_json: str, method: str) -> ZoneSet:
     maps = _load(path, activation)
-    threshold = ThresholdBase.model_validate_json(threshold_json)
+    threshold = ThresholdStored.model_validate_json(threshold_json)
     return compute_zones(maps, threshold.for_zones(maps.tendons), method)
 
 
 def load_maps_and_zones(
-    maps_dir: Path, row: StrainMapFile, threshold: ThresholdBase, method: str, activation: float | None
+    maps_dir: Path, row: StrainMapFile, threshold: ThresholdStored, method: str, activation: float | None
 ) -> tuple[StrainMapSet, ZoneSet]:
     path = stored_path(maps_dir, row)
     try:
@@ -60,7 +60,7 @@ def reachable_maps(ar: list[float], rom: RangeOfMotion) -> list[int]:
 
 
 def preview(
-    maps_dir: Path, row: StrainMapFile, threshold: ThresholdBase, method: str, rom: RangeOfMotion,
+    maps_dir: Path, row: StrainMapFile, threshold: ThresholdStored, method: str, rom: RangeOfMotion,
     activation: float | None,
 ) -> ZonePreview:  # fmt: skip
     _maps, zones = load_maps_and_zones(maps_dir, row, threshold, method, activation)
@@ -79,7 +79,7 @@ def preview(
 
 
 def preview_png(
-    maps_dir: Path, tmp_dir: Path, row: StrainMapFile, threshold: ThresholdBase, method: str, ar_deg: float,
+    maps_dir: Path, tmp_dir: Path, row: StrainMapFile, threshold: ThresholdStored, method: str, ar_deg: float,
     activation: float | None,
 ) -> bytes:  # fmt: skip
     from app.figures import plot_zones  # matplotlib: loaded on the first figure, not at start

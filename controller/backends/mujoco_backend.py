@@ -23,6 +23,7 @@ from controller.backends.patient import PASSIVE, Intention
 from controller.backends.patient_drive import PatientDrive, Persistence
 from controller.backends.scenarios import get_scenario
 from controller.backends.scene import ARM_JOINTS, SceneSpec, physics_substeps, scene_xml
+from controller.backends.start_pose import start_joint_positions
 from controller.errors import BackendError, KinematicsError
 from controller.robot.brace import DEFAULT_BRACE, BraceMount
 from controller.robot.description import JOINTS, N_JOINTS, TAU_MAX
@@ -110,8 +111,7 @@ class MujocoBackend:
 
     def _reset(self) -> None:
         start = self._scenario.start_deg
-        R_base_arm, p_base_arm = self._shoulder.ee_pose(start)
-        self._q0 = self._robot.ik(R_base_arm, p_base_arm)
+        self._q0 = start_joint_positions(self._shoulder, self._robot, start)  # the server checks the same at creation
         self._q0.setflags(write=False)
         d = self._data
         d.qpos[self._qadr] = self._q0

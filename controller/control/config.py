@@ -142,6 +142,14 @@ class SessionConfig(BaseModel):
                 raise ValueError("realtime must be true on the FRI backend (the robot's clock paces the session)")
         return self
 
+    @model_validator(mode="after")
+    def _stiffness_order(self) -> SessionConfig:
+        """k_low <= k_high (position and rotation): the law stiffens in an unsafe zone, never softens."""
+        for low, high, unit in ((self.k_low_pos, self.k_high_pos, "N/m"), (self.k_low_rot, self.k_high_rot, "Nm/rad")):
+            if low > high:
+                raise ValueError(f"the safe stiffness {low:g} {unit} must not exceed the unsafe one {high:g} {unit}")
+        return self
+
     def rom(self) -> RangeOfMotion:
         """The range of motion of the session (validated: low < high, finite)."""
         default = RangeOfMotion()

@@ -4,10 +4,11 @@ A set holds strain[ar, pe, se, tendon] in percent for every pose alpha = [AR, PE
 uniform grid (one 2-D PE x SE map per AR value), with the conditions it was computed for (StrainMapMeta).
 
 Contract: a constructed set is valid (uniform strictly increasing axes, known unique tendons, finite strain
-of the right shape at every valid pose) and immutable (read-only copies of the inputs). `valid` marks the
-poses that could be computed; at an invalid pose the stored strain is a conservative placeholder (each
-tendon's maximum over the valid poses), and controller.zones.unsafe_mask counts the pose as unsafe. Every
-deliberate error is a StrainMapError saying what is wrong and what would be valid.
+of the right shape within the physical range controller.strain_limits.MAP_STRAIN_PERCENT at every valid pose)
+and immutable (read-only copies of the inputs). `valid` marks the poses that could be computed; at an invalid
+pose the stored strain is a conservative placeholder (each tendon's maximum over the valid poses), and
+controller.zones.unsafe_mask counts the pose as unsafe. Every deliberate error is a StrainMapError saying what
+is wrong and what would be valid.
 
 Files: save()/load() use the one versioned format of controller.maps.file; from_baton() imports the
 BATON reference maps (controller.maps.baton).
@@ -30,6 +31,7 @@ from controller.maps.baton import BATON_AXES, BATON_MODEL, read_baton
 from controller.maps.file import FloatArray, read_strainmap_file, write_strainmap_file
 from controller.maps.meta import StrainMapMeta
 from controller.maps.tendons import TENDONS
+from controller.strain_limits import MAP_STRAIN_PERCENT
 
 
 def save_levels(path: str | os.PathLike[str], sets: Sequence[StrainMapSet]) -> None:
@@ -135,6 +137,15 @@ class StrainMapSet:
                 f"strain has {int(bad.sum())} non-finite values, first at ar={self.ar[i]:g},"
                 f" pe={self.pe[j]:g}, se={self.se[k]:g}, tendon={self.tendons[t]}; strain must be finite"
                 " (mark poses that could not be computed in `valid`)"
+            )
+        lo, hi = MAP_STRAIN_PERCENT
+        absurd = ((s < lo) | (s > hi)) & v[..., None]
+        if absurd.any():
+            i, j, k, t = np.argwhere(absurd)[0]
+            raise StrainMapError(
+                f"strain has {int(absurd.sum())} values outside the physical range [{lo:g}, {hi:g}] %, first"
+                f" {s[i, j, k, t]:.6g} % at ar={self.ar[i]:g}, pe={self.pe[j]:g}, se={self.se[k]:g},"
+                f" tendon={self.tendons[t]}; tendon strain is in percent of the slack length (reference maps: 0..8.4 %)"
             )
         if not v.all():  # conservative placeholder: each tendon's maximum over the valid poses
             s[~v] = s[v].max(axis=0) if v.any() else 0.0

@@ -20,11 +20,12 @@ from app.api.deps import (
     user_from_token,
 )
 from app.core.errors import Forbidden, ServiceError
+from app.models.ids import ID_TEXT
 from app.models.jobs import JobPublic, MapGenerationRequest
 from app.store import jobs
 
 router = APIRouter(tags=["jobs"])
-JobId = Annotated[int, Path(ge=1, le=MAX_ID, description="job id")]
+JobId = Annotated[int, ID_TEXT, Path(ge=1, le=MAX_ID, description="job id")]
 
 
 @router.post("/api/patients/{patient_id}/maps/generate", response_model=JobPublic, status_code=status.HTTP_202_ACCEPTED)

@@ -14,6 +14,7 @@ from controller.body_size import BODY_MASS_KG, UPPER_ARM_LENGTH_M
 from controller.control.config import STIFFNESS_POS_N_M, STIFFNESS_ROT_NM_RAD, SessionConfig
 from controller.control.modes import MODES, ModeName
 from controller.maps import TENDONS, Tendon
+from controller.strain_limits import THRESHOLD_PERCENT
 from controller.zones import ZONE_METHODS, ZoneMethod
 
 router = APIRouter(prefix="/api/options", tags=["options"])
@@ -37,6 +38,7 @@ class Options(BaseModel):
     range_of_motion_deg: dict[str, Bounds] = Field(description="the thesis's ranges, ar, pe, se: the widest allowed")
     upper_arm_length_m: Bounds
     body_mass_kg: Bounds
+    threshold_percent: Bounds = Field(description="a threshold's clinical range in percent strain, inclusive")
     stiffness: dict[str, StiffnessOption] = Field(
         description="k_high_pos, k_low_pos (N/m), k_high_rot, k_low_rot (Nm/rad); the low bound is exclusive"
     )
@@ -50,7 +52,7 @@ def _bounds(pair: tuple[float, float]) -> Bounds:
 @router.get("", response_model=Options)
 def read_options(_: CurrentUser) -> Options:
     """Names (zone methods, exercise modes, scenarios, tendons, sides) and bounds (range of motion, body size,
-    stiffness) as the server validates them."""
+    threshold, stiffness) as the server validates them."""
     bounds = {"pos": STIFFNESS_POS_N_M, "rot": STIFFNESS_ROT_NM_RAD}
     stiffness = {
         name: StiffnessOption(low=lo, high=hi, default=SessionConfig.model_fields[name].default)
@@ -66,6 +68,7 @@ def read_options(_: CurrentUser) -> Options:
         range_of_motion_deg={name: _bounds(r) for name, r in zip(THESIS_ROM._fields, THESIS_ROM, strict=True)},
         upper_arm_length_m=_bounds(UPPER_ARM_LENGTH_M),
         body_mass_kg=_bounds(BODY_MASS_KG),
+        threshold_percent=_bounds(THRESHOLD_PERCENT),
         stiffness=stiffness,
         session_defaults={name: SessionBase.model_fields[name].default for name in ("mode", "scenario")},
     )

@@ -9,6 +9,7 @@ from fastapi import APIRouter, Query, status
 
 from app.api.deps import MAX_ID, ContextDep, CurrentUser, DbDep, SessionId, SessionOperator
 from app.core.errors import Forbidden
+from app.models.ids import ID_TEXT
 from app.models.sessions import SessionCreate, SessionPublic
 from app.models.threshold import ThresholdBase
 from app.store import sessions
@@ -37,7 +38,7 @@ def create_session(data: SessionCreate, user: SessionOperator, context: ContextD
 
 @router.get("", response_model=list[SessionPublic])
 def list_sessions(
-    _: SessionOperator, db: DbDep, patient_id: Annotated[int | None, Query(ge=1, le=MAX_ID)] = None
+    _: SessionOperator, db: DbDep, patient_id: Annotated[int | None, ID_TEXT, Query(ge=1, le=MAX_ID)] = None
 ) -> list[SessionPublic]:
     """Every session (or one patient's), oldest first, with the log's summary once a session has ended."""
     return [sessions.to_public(r, r.summary) for r in sessions.list_sessions(db, patient_id)]

@@ -6,7 +6,7 @@ from fastapi import APIRouter
 
 from app.api.deps import ClinicianUser, DbDep, PatientId, PatientReader
 from app.core.errors import NotFound
-from app.models.threshold import ThresholdBase, ThresholdChangePublic, ThresholdPublic, ThresholdSet
+from app.models.threshold import ThresholdBase, ThresholdChangePublic, ThresholdPublic, ThresholdSet, ThresholdStored
 from app.store import patients
 from app.store.tables import Patient, ThresholdChange
 
@@ -16,7 +16,7 @@ router = APIRouter(prefix="/api/patients/{patient_id}/threshold", tags=["thresho
 def _public(patient: Patient, last: ThresholdChange | None) -> ThresholdPublic:
     if patient.threshold is None or last is None:
         raise NotFound(f"patient {patient.id} has no threshold yet; set one with PUT")
-    value = ThresholdBase.model_validate(patient.threshold)
+    value = ThresholdStored.model_validate(patient.threshold)
     return ThresholdPublic(**value.model_dump(), patient_id=patient.id, set_at=last.changed_at, set_by=last.changed_by)
 
 

@@ -10,21 +10,29 @@ from sqlalchemy.orm import Session
 
 from app.api.deps import MAX_ID, ContextDep, DbDep, PatientId, PatientReader
 from app.core.errors import InvalidInput
+from app.models.ids import ID_TEXT
 from app.models.patient import RangeOfMotion
 from app.models.strainmaps import ZonePreview
-from app.models.threshold import ThresholdBase
+from app.models.threshold import ThresholdStored
 from app.store import maps, patients, zone_preview
 from app.store.tables import StrainMapFile
+from controller.strain_limits import THRESHOLD_PERCENT
 from controller.zones import ZoneMethod
 
 router = APIRouter(prefix="/api/patients/{patient_id}", tags=["zones"])
 
 ThresholdQuery = Annotated[
     float | None,
-    Query(gt=0.0, le=100.0, allow_inf_nan=False, description="overall threshold in percent (default: the patient's)"),
+    Query(
+        ge=THRESHOLD_PERCENT[0],
+        le=THRESHOLD_PERCENT[1],
+        allow_inf_nan=False,
+        description=f"overall threshold in percent, {THRESHOLD_PERCENT[0]:g}..{THRESHOLD_PERCENT[1]:g} (the clinical"
+        " range; default: the patient's)",
+    ),
 ]
 MethodQuery = Annotated[ZoneMethod, Query(description="mvee (the thesis) or tight (split loose zones)")]
-MapQuery = Annotated[int | None, Query(ge=1, le=MAX_ID, description="strain-map set id (default: the newest)")]
+MapQuery = Annotated[int | None, ID_TEXT, Query(ge=1, le=MAX_ID, description="strain-map set id (default: the newest)")]
 ActivationQuery = Annotated[
     float | None, Query(ge=0.0, le=1.0, allow_inf_nan=False, description="activation level, for multi-level files")
 ]
@@ -32,13 +40,13 @@ ActivationQuery = Annotated[
 
 def _inputs(
     db: Session, patient_id: int, threshold: float | None, map_id: int | None
-) -> tuple[StrainMapFile, ThresholdBase, RangeOfMotion]:
+) -> tuple[StrainMapFile, ThresholdStored, RangeOfMotion]:
     patient = patients.get_patient(db, patient_id)
     row = maps.latest_maps(db, patient_id) if map_id is None else maps.get_maps(db, patient_id, map_id)
     if threshold is not None:
-        value = ThresholdBase(overall_percent=threshold)
+        value = ThresholdStored(overall_percent=threshold)
     elif patient.threshold is not None:
-        value = ThresholdBase.model_validate(patient.threshold)
+        value = ThresholdStored.model_validate(patient.threshold)
     else:
         raise InvalidInput(
             "threshold: this patient has no threshold yet: set one under Threshold (or give one for this preview)",
