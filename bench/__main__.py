@@ -144,6 +144,9 @@ def main() -> None:
     except ImportError:
         return
     bench_control(3 if not args.quick else 1, quick=args.quick)
+    from bench.fri import bench_fri
+
+    bench_fri(quick=args.quick)
     from bench.server import bench_server
 
     bench_server(5.0 if args.quick else 15.0)

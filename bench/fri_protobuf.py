@@ -9,6 +9,7 @@ from __future__ import annotations
 import math
 from typing import Any
 
+import google.protobuf
 import numpy as np
 from google.protobuf import descriptor_pb2, descriptor_pool, message_factory
 from google.protobuf.message import DecodeError, Message
@@ -254,3 +255,10 @@ def encode_command(msg: CommandMessage) -> bytes:
         _set(out.commandData.cartesianWrenchFeedForward, msg.wrench, 6, "wrench")
     data: bytes = out.SerializeToString()
     return data
+
+
+def protobuf_version() -> str:
+    """The protobuf package's version and its implementation (upb, cpp or python)."""
+    from google.protobuf.internal import api_implementation
+
+    return f"{google.protobuf.__version__} ({api_implementation.Type()})"
