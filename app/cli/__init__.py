@@ -8,6 +8,7 @@
     cuffguard session run ...           one control session (MuJoCo stand-in) with its MCAP log
     cuffguard log summary|plot FILE     a session log in figures, or as the thesis-style figure
     cuffguard robot check               listen to the robot over FRI, monitor only: what arrives, or what is wrong
+    cuffguard robot register            shoulder registration: a transparent session, the sphere fit of the elbow path
     cuffguard fri emulate ...           the robot side of FRI over UDP (MuJoCo stand-in), with injectable faults
 
 Every command validates its inputs and exits with status 2 and a one-line message on bad input; files are

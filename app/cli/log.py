@@ -8,6 +8,7 @@ from pathlib import Path
 
 from controller.control.guidance_metrics import describe
 from controller.control.log_reader import read_log, summarize
+from controller.control.registration_summary import describe as describe_registration
 
 
 def cmd_log_summary(args: argparse.Namespace) -> int:
@@ -28,6 +29,8 @@ def cmd_log_summary(args: argparse.Namespace) -> int:
     if s["safe_state_entries"]:
         print(f"  safe-state entries: {'; '.join(s['safe_state_entries'])}")
     print(f"  ended: {s['stop_reason']}")
+    if "registration" in s:  # a registration session (mode transparent)
+        print("\n".join(f"  {line}" for line in describe_registration(s["registration"])))
     return 0
 
 

@@ -14,6 +14,7 @@ import time
 import numpy as np
 
 from app.cli.common import UsageError, finite_float
+from app.cli.registration import add_register_command
 from controller.backends.fri.client import DEFAULT_PORT, FriClient
 from controller.backends.fri.errors import FriFault
 from controller.backends.fri.protocol import COMMANDING_STATES, MONITORING_STATES, MonitoringMessage
@@ -106,7 +107,7 @@ def cmd_robot_check(args: argparse.Namespace) -> int:
 
 def add_commands(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
     """Register the `robot` group."""
-    robot = sub.add_parser("robot", help="the real robot: checks before a first session")
+    robot = sub.add_parser("robot", help="at the robot: checks before a first session, the shoulder registration")
     robot_sub = robot.add_subparsers(dest="robot_command", required=True, metavar="SUBCOMMAND")
     check = robot_sub.add_parser(
         "check",
@@ -118,3 +119,4 @@ def add_commands(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> No
     check.add_argument("--timeout", type=finite_float, default=5.0, help="wait this long for a first message, s")
     check.add_argument("--watch", type=finite_float, default=1.0, help="then monitor this long, s (default 1)")
     check.set_defaults(func=cmd_robot_check)
+    add_register_command(robot_sub)

@@ -44,3 +44,28 @@ def registration_summary(
     if out["profile_upper_arm_length_m"] is not None:
         out["upper_arm_length_change_m"] = fit.radius_m - out["profile_upper_arm_length_m"]
     return out
+
+
+def describe(reg: dict[str, Any]) -> list[str]:
+    """A registration summary in lines of text (the command line, `cuffguard log summary`)."""
+    if reg["fit"] is None:
+        return [f"no shoulder fit: {reg['error']}"]
+    f = reg["fit"]
+    c = ", ".join(f"{v:.4f}" for v in f["centre_m"])
+    lines = [
+        f"shoulder centre [{c}] m (robot base frame), upper arm {f['radius_m']:.4f} m: {f['verdict'].upper()}",
+        f"  residual RMS {1000 * f['rms_m']:.2f} mm (max {1000 * f['max_residual_m']:.2f} mm) over {f['n_points']} "
+        f"points; spread {f['spread_deg'][0]:.1f} x {f['spread_deg'][1]:.1f} deg, amplification "
+        f"{f['amplification']:.1f}, centre uncertainty {1000 * f['uncertainty_m']:.2f} mm",
+    ]
+    lines += [f"  {reason}" for reason in f["reasons"]]
+    if reg["shoulder_shift_m"] is not None:
+        lines.append(
+            f"  the profile's shoulder is {1000 * reg['shoulder_shift_m']:.1f} mm from it"
+            + (
+                f"; the fitted upper arm {1000 * reg['upper_arm_length_change_m']:+.1f} mm against the profile's"
+                if reg["upper_arm_length_change_m"] is not None
+                else ""
+            )
+        )
+    return lines
