@@ -80,8 +80,10 @@ def test_session_runs_and_logs_every_tick(exp3: tuple[Any, Any]) -> None:
     assert not log.truncated
     n = len(log.messages["/shoulder/angles"])
     assert n >= 12.0 * 500 - 2
-    for topic in ("/arm/actual", "/arm/reference", "/strain", "/safety", "/wrench", "/shoulder/torques"):
+    for topic in ("/strain", "/safety", "/wrench", "/shoulder/torques"):
         assert len(log.messages[topic]) == n, topic
+    for topic in ("/arm/actual", "/arm/reference"):  # the 3D scene's poses (foxglove.PoseInFrame), at 50 Hz
+        assert abs(len(log.messages[topic]) - n / 10) <= 2, topic
     assert len(log.messages["/joint_state"]) > n  # the final hold logs joints only
     assert log.metadata["session"]["maps_sha256"]
     assert "zones-v1.json" in log.attachments and "config.json" in log.attachments
@@ -121,9 +123,10 @@ def test_wrench_is_zero_while_safe(exp3: tuple[Any, Any]) -> None:
     offset = log.field("/shoulder/angles", "reference") - log.field("/shoulder/angles", "actual")
     force = log.field("/wrench", "force")
     torque = log.field("/wrench", "torque")
-    safe_settled = ~unsafe & np.all(offset == 0.0, axis=1)
+    safe_settled = ~unsafe & np.all(offset == 0.0, axis=1)  # equal at the log's 1e-4 deg (log_precision)
     assert safe_settled.sum() > 100
-    assert np.max(np.abs(force[safe_settled])) < 1e-9 and np.max(np.abs(torque[safe_settled])) < 1e-9
+    # an offset below the log's precision (5e-5 deg) leaves at most a few mN and mNm
+    assert np.max(np.abs(force[safe_settled])) <= 0.01 and np.max(np.abs(torque[safe_settled])) <= 0.002
 
 
 def test_guiding_torques_point_to_the_reference_and_penetration_is_bounded(on_reference: tuple[Any, Any]) -> None:

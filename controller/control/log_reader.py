@@ -1,32 +1,24 @@
 """Reading a session log back: every message by topic, the metadata and attachments, and the summary.
 
-Reads the file as a stream of records (mcap's StreamReader), so a log whose process was killed (no summary,
-no footer, maybe a torn last chunk) is read up to its last complete chunk; `truncated` says so.
+Reads the file as a stream of records (controller.logs.open_log, mcap's StreamReader), so a log whose process was
+killed (no summary, no footer, maybe a torn last chunk) is read up to its last complete chunk; `truncated` says
+so. For analysis, controller.logs gives every topic as numpy arrays or a DataFrame.
 """
 
 from __future__ import annotations
 
 import json
-import struct
 from collections import defaultdict
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-import msgspec
 import numpy as np
-from mcap.exceptions import McapError
-from mcap.records import Attachment, Channel, Footer, Message, Metadata
-from mcap.stream_reader import StreamReader
 
 from controller.control.guidance_metrics import guidance_figures
-from controller.errors import ControllerError
+from controller.logs.reader import LogReadError, open_log
 
-_DECODER = msgspec.json.Decoder()
-
-
-class LogReadError(ControllerError, ValueError):
-    """The file is not a readable cuffguard session log."""
+__all__ = ["LogReadError", "SessionLogData", "read_log", "summarize"]
 
 
 @dataclass
@@ -50,34 +42,14 @@ class SessionLogData:
 
 
 def read_log(path: str | Path) -> SessionLogData:
-    """Read a session log (complete or truncated). Raises LogReadError for a missing or foreign file."""
-    path = Path(path)
-    data = SessionLogData(path)
-    channels: dict[int, str] = {}
-    try:
-        with open(path, "rb") as f:
-            try:
-                for record in StreamReader(f).records:
-                    if isinstance(record, Channel):
-                        channels[record.id] = record.topic
-                    elif isinstance(record, Message):
-                        topic = channels.get(record.channel_id)
-                        if topic is not None:
-                            data.messages[topic].append((record.log_time, _DECODER.decode(record.data)))
-                    elif isinstance(record, Metadata):
-                        data.metadata[record.name] = dict(record.metadata)
-                    elif isinstance(record, Attachment):
-                        data.attachments[record.name] = bytes(record.data)
-                    elif isinstance(record, Footer):
-                        data.truncated = False
-            except (McapError, EOFError, ValueError, struct.error, msgspec.DecodeError) as exc:
-                if not channels:
-                    raise LogReadError(f"{path} is not an MCAP session log: {exc}") from exc
-                data.truncated = True  # a torn last record: keep what came before it
-    except OSError as exc:
-        raise LogReadError(f"cannot read {path}: {exc.strerror}") from exc
-    if "session" not in data.metadata:
-        raise LogReadError(f"{path} has no cuffguard session metadata (not a cuffguard session log?)")
+    """Read a session log (complete or truncated; any version: controller.logs reads them) with its JSON topics
+    and the arm poses. Raises LogReadError for a missing or foreign file."""
+    log = open_log(path)
+    data = SessionLogData(Path(path), metadata=log.metadata, truncated=not log.complete)
+    data.attachments = {name: body for name, (_, _, body) in log.attachments.items()}
+    for topic, info in log.topics.items():
+        if info.encoding == "json" or info.schema == "foxglove.PoseInFrame":
+            data.messages[topic] = log.dicts(topic)
     return data
 
 
@@ -97,7 +69,13 @@ def summarize(data: SessionLogData) -> dict[str, Any]:
     names = ("AR", "PE", "SE")
     raw = data.field("/shoulder/angles", "reference_raw")
     n = min(len(t), len(angles), len(tau))
-    guidance = guidance_figures(t[:n], unsafe[:n], angles[:n], raw[:n], tau[:n]).as_dict()
+    safety = [m for _, m in data.messages.get("/safety", [])]
+    outside = (
+        np.array([m["outside_rom"] for m in safety], dtype=bool) if all("outside_rom" in m for m in safety) else None
+    )
+    guidance = guidance_figures(
+        t[:n], unsafe[:n], angles[:n], raw[:n], tau[:n], None if outside is None else outside[:n]
+    ).as_dict()
     session = data.metadata.get("session", {})
     summary = {
         "file": str(data.path),

@@ -25,6 +25,7 @@ from controller.control.channel import KEY_ENV, ChannelError, take_key_from_envi
 from controller.control.config import SessionConfig
 from controller.control.guard import CommandGuard
 from controller.control.law import SafetyController, TickResult
+from controller.control.log_scene import scene_attachments, scene_for_session
 from controller.control.loop import SessionOutcome, run_loop
 from controller.control.null_space import NullSpaceController
 from controller.control.records import TickMessageBuilder
@@ -149,6 +150,7 @@ def run_session(
     attachments = {
         "config.json": ("application/json", config.model_dump_json(indent=2).encode()),
         "zones-v1.json": ("application/json", controller.field.zones.to_json().encode()),
+        **scene_attachments(),
     }
     # Threads that remain in this process (the zone helper's result handler, tqdm's monitor) hand the GIL
     # back every 0.2 ms instead of 5 ms, so the loop never waits long behind them.
@@ -156,7 +158,8 @@ def run_session(
     sys.setswitchinterval(0.0002)
     try:
         builder = TickMessageBuilder(controller.probe, controller.shoulder)
-        log = SessionLog(config.log_path, metadata, attachments, start_ns=start_ns, builder=builder)
+        scene = scene_for_session(controller.shoulder, maps, controller.field.zones)
+        log = SessionLog(config.log_path, metadata, attachments, start_ns=start_ns, builder=builder, scene=scene)
         # No cyclic garbage collection during the loop: a full collection over the maps, zones and models can
         # stall a tick for tens of ms, and the loop's own objects are freed by reference counting.
         gc.collect()

@@ -9,51 +9,53 @@ version, ...) is an MCAP metadata record "session"; the zone sets in force are a
 Writing never blocks the control loop and does not compete with it for Python's GIL: the loop packs each tick
 into a short msgpack frame (controller.control.records.pack_tick) and hands it to a pipe in non-blocking mode
 (frames the pipe cannot take now wait in a local buffer, retried every tick); a separate writer process
-(spawned at the start of the session) builds the messages, encodes them and writes zstd-compressed chunks,
-flushing them to the OS every `flush_interval_s` of log time. When the control process ends in any way, even
-killed by SIGKILL, the writer sees the pipe close, writes what it has, the summary and the footer: the log is
-complete. If the writer itself is killed (a kill of the whole process group), the file's complete chunks are all
-readable (controller.control.log_reader reads files without a footer); at most the last flush interval is lost.
-The writer ignores SIGINT and SIGTERM so that a Ctrl-C or a stop of the group lets the loop end the session.
+(controller.control.log_writer, spawned at the start of the session) builds the messages, encodes them and writes
+zstd-compressed chunks, flushing them to the OS every `flush_interval_s` of log time. When the control process
+ends in any way, even killed by SIGKILL, the writer sees the pipe close, writes what it has, the summary and the
+footer: the log is complete. If the writer itself is killed (a kill of the whole process group), the file's
+complete chunks are all readable (controller.control.log_reader reads files without a footer; `cuffguard log
+repair` writes a complete copy); at most the last flush interval is lost. The writer ignores SIGINT and SIGTERM so
+that a Ctrl-C or a stop of the group lets the loop end the session.
+
+A log that cannot be written (the writer gone, far behind, or the disk full: log_writer says how it keeps the log
+readable) makes `healthy` False and `failure` its reason: the loop enters the safe state with it.
 """
 
 from __future__ import annotations
 
 import contextlib
 import fcntl
-import json
 import multiprocessing
 import os
-import signal
 import time
-from collections.abc import Callable, Mapping
-from multiprocessing.connection import Connection
+from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
 import msgspec
-from mcap.writer import CompressionType, Writer
 
+from controller.control.log_scene import SceneBuilder
+from controller.control.log_writer import Builder, writer_main
 from controller.control.messages import CHANNELS
 from controller.errors import ControllerError
 
 _PACK = msgspec.msgpack.Encoder()
 _MAX_PENDING_BYTES = 64 * 1024 * 1024  # the writer is this far behind: the log cannot keep up, stop safely
 _F_SETPIPE_SZ = 1031  # Linux fcntl: pipe capacity
+RESERVE_BYTES = 8 * 1024 * 1024  # free space kept on the log's disk for closing it and the server's records
 
 
 class SessionLogError(ControllerError, OSError):
     """The session log cannot be created or written."""
 
 
-Builder = Callable[[list], Mapping[str, Mapping[str, Any]]]
-
-
 class SessionLog:
     """An open session log. path: the .mcap file to create (it must not exist: a log is never overwritten).
 
     metadata: str -> str, written as the "session" metadata record. attachments: name -> (media type, bytes).
-    builder: turns pack_tick's list into a tick's messages (in the writer process; picklable).
+    builder: turns pack_tick's list into a tick's messages (in the writer process; picklable). scene: the 3D
+    scene in Foxglove's schemas (controller.control.log_scene; None: the arm poses as JSON, no scene).
+    reserve_bytes: the free space the log leaves on its disk (log_writer: what a full disk does).
     """
 
     def __init__(
@@ -64,6 +66,8 @@ class SessionLog:
         start_ns: int | None = None,
         builder: Builder | None = None,
         flush_interval_s: float = 0.25,
+        scene: SceneBuilder | None = None,
+        reserve_bytes: int = RESERVE_BYTES,
     ) -> None:
         self.path = Path(path)
         self.start_ns = time.time_ns() if start_ns is None else int(start_ns)
@@ -73,22 +77,28 @@ class SessionLog:
             raise SessionLogError(f"cannot create the session log {self.path}: {exc.strerror}") from exc
         context = multiprocessing.get_context("spawn")
         reader, writer = context.Pipe(duplex=False)
+        status_reader, status_writer = context.Pipe(duplex=False)
         self._process = context.Process(
-            target=_writer_main,
+            target=writer_main,
             args=(
                 reader,
+                status_writer,
                 str(self.path),
                 dict(metadata),
                 dict(attachments or {}),
                 builder,
+                scene,
                 flush_interval_s,
                 self.start_ns,
+                reserve_bytes,
             ),
             name="cuffguard-session-log",
             daemon=False,
         )
         self._process.start()
         reader.close()
+        status_writer.close()
+        self._status = status_reader
         self._conn = writer
         self._fd = writer.fileno()
         with contextlib.suppress(OSError):
@@ -142,10 +152,27 @@ class SessionLog:
         """Hand what is buffered to the pipe (the loop calls this before it waits for the next tick)."""
         self._drain()
 
+    def _poll_status(self) -> None:
+        try:
+            if self._error is None and self._status.poll():
+                self._error = str(self._status.recv())
+        except (OSError, EOFError):
+            pass  # the writer is gone: is_alive says so
+
     @property
     def healthy(self) -> bool:
-        """False once the writer has failed or fallen far behind: the control process must stop safely."""
+        """False once the writer has failed, fallen far behind or found the disk full: the control process must
+        stop safely (`failure` says why)."""
+        self._poll_status()
         return self._error is None and self._process.is_alive()
+
+    @property
+    def failure(self) -> str:
+        """Why the log is not healthy ("" while it is)."""
+        self._poll_status()
+        if self._error is None and not self._process.is_alive():
+            return f"the log writer ended (status {self._process.exitcode})"
+        return self._error or ""
 
     def close(self) -> None:
         """Send what is buffered, let the writer finish the file (summary, footer), wait for it. Idempotent."""
@@ -160,6 +187,10 @@ class SessionLog:
         finally:
             self._conn.close()
             self._process.join(timeout=60)
+            self._poll_status()
+            self._status.close()
+        if self._error is not None and self._process.exitcode == 1:
+            raise SessionLogError(f"the session log {self.path} failed: {self._error} (cut back to its last chunk)")
         if self._process.exitcode != 0:
             raise SessionLogError(f"the log writer for {self.path} ended with status {self._process.exitcode}")
         if self._error is not None:
@@ -170,61 +201,3 @@ class SessionLog:
 
     def __exit__(self, *exc: object) -> None:
         self.close()
-
-
-def _writer_main(
-    reader: Connection,
-    path: str,
-    metadata: dict[str, str],
-    attachments: dict[str, tuple[str, bytes]],
-    builder: Builder | None,
-    flush_interval_s: float,
-    start_ns: int,
-) -> None:
-    """The log writer process: frames from the pipe -> MCAP records, until the pipe closes."""
-    signal.signal(signal.SIGINT, signal.SIG_IGN)
-    signal.signal(signal.SIGTERM, signal.SIG_IGN)
-    unpack = msgspec.msgpack.Decoder()
-    encode = msgspec.json.Encoder().encode
-    flush_ns = int(flush_interval_s * 1e9)
-    with open(path, "wb") as f:
-        mcap = Writer(f, chunk_size=256 * 1024, compression=CompressionType.ZSTD)
-        mcap.start(profile="", library="cuffguard")
-        channels: dict[str, int] = {}
-        for topic, model in CHANNELS.items():
-            schema = json.dumps(model.model_json_schema()).encode()
-            schema_id = mcap.register_schema(name=model.__name__, encoding="jsonschema", data=schema)
-            channels[topic] = mcap.register_channel(topic, "json", schema_id)
-        mcap.add_metadata("session", {str(k): str(v) for k, v in metadata.items()})
-        for name, (media_type, data) in attachments.items():
-            mcap.add_attachment(start_ns, start_ns, name, media_type, data)
-        mcap.flush()
-        buffer = bytearray()
-        last_flush = None
-        fd = reader.fileno()
-        while True:
-            chunk = os.read(fd, 1 << 20)
-            if not chunk:
-                break  # the control process closed the pipe, or ended
-            buffer += chunk
-            offset = 0
-            while len(buffer) - offset >= 4:
-                size = int.from_bytes(buffer[offset : offset + 4], "little")
-                if len(buffer) - offset - 4 < size:
-                    break
-                kind, name, t_ns, body = unpack.decode(buffer[offset + 4 : offset + 4 + size])
-                offset += 4 + size
-                if kind == "t" and builder is not None:
-                    for topic, message in builder(body).items():
-                        mcap.add_message(channels[topic], t_ns, encode(message), t_ns)
-                elif kind == "w":
-                    mcap.add_message(channels[name], t_ns, encode(body), t_ns)
-                elif kind == "a":
-                    mcap.add_attachment(t_ns, t_ns, name, body[0], bytes(body[1]))
-                if last_flush is None:
-                    last_flush = t_ns
-                elif t_ns - last_flush >= flush_ns:
-                    mcap.flush()
-                    last_flush = t_ns
-            del buffer[:offset]
-        mcap.finish()

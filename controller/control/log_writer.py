@@ -1,0 +1,218 @@
+"""The log writer process of a session log (controller.control.session_log): frames from its pipe -> MCAP.
+
+Channels: the project's own topics (controller.control.messages.CHANNELS) as JSON with their pydantic JSON
+schemas, rounded to the precision of controller.control.log_precision; the 3D scene (controller.control.log_scene)
+as protobuf in Foxglove's well-known schemas. zstd chunks, flushed to the OS every `flush_interval_s` of log time.
+
+A full disk ends the session in the safe state, never silently (issue 12):
+- Before each flush the writer checks the free space of the log's file system. Below `reserve_bytes` (room for
+  the summary, the footer, the server's records), it says so to the control process (which enters the safe state
+  with that reason), writes only the session's events from then on, and at the end closes the log normally: it is
+  complete (summary and footer), readable by every MCAP reader, up to the fault.
+- If a write fails all the same (ENOSPC from a disk another program filled, EFBIG past a file-size limit), the
+  writer says so, cuts the file back to the end of its last complete chunk (everything before it reads; at most
+  the last flush interval is lost), and ends with status 1. `cuffguard log repair FILE` then writes a complete copy.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import errno
+import json
+import os
+import re
+import signal
+from collections.abc import Callable, Mapping
+from multiprocessing.connection import Connection
+from typing import Any, BinaryIO
+
+import msgspec
+from mcap.writer import CompressionType, Writer
+from mcap_protobuf.schema import register_schema
+
+from controller.control.log_precision import rounded
+from controller.control.log_scene import SCENE_CHANNELS, SceneBuilder
+from controller.control.messages import CHANNELS
+
+Builder = Callable[[list], Mapping[str, Mapping[str, Any]]]
+CHUNK_BYTES = 1024 * 1024  # uncompressed; a flush closes the chunk earlier (at 500 Hz, ~0.25 s is ~150 kB)
+SUMMARY_BYTES_PER_CHUNK = 400  # a chunk index in the summary, with its message-index offsets per channel
+_ZONES_NAME = re.compile(r"zones-v(\d+)\.json")
+
+
+class DiskFull(OSError):
+    """Less free space than the reserve on the log's file system."""
+
+
+def _free_bytes(f: BinaryIO) -> int:
+    st = os.fstatvfs(f.fileno())
+    return st.f_bavail * st.f_frsize
+
+
+class LogWriter:
+    """Writes one log file. `status`: the pipe end to the control process (one str per failure)."""
+
+    def __init__(
+        self,
+        f: BinaryIO,
+        status: Connection,
+        builder: Builder | None,
+        scene: SceneBuilder | None,
+        flush_interval_s: float,
+        reserve_bytes: int,
+        compression: CompressionType = CompressionType.ZSTD,
+        round_json: bool = True,
+    ) -> None:
+        """reserve_bytes <= 0: no free-space check (a file in memory). compression, round_json: what the bench
+        compares (bench.log_size); the log uses the defaults."""
+        self.f = f
+        self.status = status
+        self.builder = builder
+        self.scene = scene
+        self.flush_ns = int(flush_interval_s * 1e9)
+        self.reserve_bytes = reserve_bytes
+        self.mcap = Writer(f, chunk_size=CHUNK_BYTES, compression=compression)
+        self.round = rounded if round_json else (lambda topic, message: message)
+        self.channels: dict[str, int] = {}
+        self.good_offset = 0  # the end of the last complete record handed to the OS
+        self.events_only = False  # below the reserve: only the session's events are written
+        self.failed = False
+        self.last_flush: int | None = None
+        self.chunks = 0
+        self.encode = msgspec.json.Encoder().encode
+
+    def start(self, metadata: Mapping[str, str], attachments: Mapping[str, tuple[str, bytes]], start_ns: int) -> None:
+        self.mcap.start(profile="", library="cuffguard")
+        scene_topics = SCENE_CHANNELS if self.scene is not None else {}
+        for topic, model in CHANNELS.items():
+            if topic in scene_topics:
+                continue  # written in Foxglove's schema instead
+            schema = json.dumps(model.model_json_schema()).encode()
+            schema_id = self.mcap.register_schema(name=model.__name__, encoding="jsonschema", data=schema)
+            self.channels[topic] = self.mcap.register_channel(topic, "json", schema_id)
+        schema_ids: dict[str, int] = {}
+        for topic, message_class in scene_topics.items():
+            name = message_class.DESCRIPTOR.full_name
+            if name not in schema_ids:
+                schema_ids[name] = register_schema(self.mcap, message_class)
+            self.channels[topic] = self.mcap.register_channel(topic, "protobuf", schema_ids[name])
+        self.mcap.add_metadata("session", {str(k): str(v) for k, v in metadata.items()})
+        for name, (media_type, data) in attachments.items():
+            self.mcap.add_attachment(start_ns, start_ns, name, media_type, data)
+        self.flush()
+
+    def fail(self, reason: str) -> None:
+        with contextlib.suppress(OSError):
+            self.status.send(reason)
+
+    def flush(self) -> None:
+        self.mcap.flush()
+        self.chunks += 1
+        self.good_offset = self.f.tell()
+        if self.events_only or self.reserve_bytes <= 0:
+            return
+        free = _free_bytes(self.f)
+        reserve = self.reserve_bytes + SUMMARY_BYTES_PER_CHUNK * self.chunks
+        if free < reserve:
+            raise DiskFull(
+                errno.ENOSPC,
+                f"the disk of the session log is almost full ({free / 1e6:.1f} MB free, {reserve / 1e6:.1f} MB kept "
+                "for closing the log)",
+            )
+
+    def frame(self, kind: str, name: str, t_ns: int, body: Any) -> None:
+        if self.events_only:
+            if kind == "w" and name == "/events":
+                self.mcap.add_message(self.channels[name], t_ns, self.encode(body), t_ns)
+                self.mcap.flush()
+                self.good_offset = self.f.tell()
+            return
+        if kind == "t" and self.builder is not None:
+            for topic, message in self.builder(body).items():
+                channel = self.channels.get(topic)
+                if channel is not None and (self.scene is None or topic not in SCENE_CHANNELS):
+                    self.mcap.add_message(channel, t_ns, self.encode(self.round(topic, message)), t_ns)
+            if self.scene is not None:
+                for topic, proto in self.scene.messages(t_ns, body):
+                    self.mcap.add_message(self.channels[topic], t_ns, proto.SerializeToString(), t_ns)
+        elif kind == "w":
+            self.mcap.add_message(self.channels[name], t_ns, self.encode(self.round(name, body)), t_ns)
+        elif kind == "a":
+            self.mcap.add_attachment(t_ns, t_ns, name, body[0], bytes(body[1]))
+            match = _ZONES_NAME.fullmatch(name)
+            if match and self.scene is not None:
+                with contextlib.suppress(ValueError):
+                    self.scene.set_zones(json.loads(bytes(body[1])), int(match.group(1)))
+        if self.last_flush is None:
+            self.last_flush = t_ns
+        elif t_ns - self.last_flush >= self.flush_ns:
+            self.flush()
+            self.last_flush = t_ns
+
+    def finish(self) -> None:
+        self.mcap.finish()
+        self.f.flush()
+
+
+def writer_main(
+    reader: Connection,
+    status: Connection,
+    path: str,
+    metadata: dict[str, str],
+    attachments: dict[str, tuple[str, bytes]],
+    builder: Builder | None,
+    scene: SceneBuilder | None,
+    flush_interval_s: float,
+    start_ns: int,
+    reserve_bytes: int,
+) -> None:
+    """The log writer process: frames from the pipe -> MCAP records, until the pipe closes."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    signal.signal(signal.SIGTERM, signal.SIG_IGN)
+    signal.signal(signal.SIGXFSZ, signal.SIG_IGN)  # past a file-size limit: EFBIG, handled, rather than a kill
+    unpack = msgspec.msgpack.Decoder()
+    f = open(path, "wb")
+    log = LogWriter(f, status, builder, scene, flush_interval_s, reserve_bytes)
+    fd = reader.fileno()
+    try:
+        log.start(metadata, attachments, start_ns)
+    except OSError as exc:
+        log.failed = True
+        log.fail(f"the session log cannot be written: {exc.strerror or exc}")
+    buffer = bytearray()
+    while True:
+        chunk = os.read(fd, 1 << 20)
+        if not chunk:
+            break  # the control process closed the pipe, or ended
+        if log.failed:
+            continue  # keep reading, so the control process is never blocked; nothing more is written
+        buffer += chunk
+        offset = 0
+        try:
+            while len(buffer) - offset >= 4:
+                size = int.from_bytes(buffer[offset : offset + 4], "little")
+                if len(buffer) - offset - 4 < size:
+                    break
+                kind, name, t_ns, body = unpack.decode(buffer[offset + 4 : offset + 4 + size])
+                offset += 4 + size
+                try:
+                    log.frame(kind, name, t_ns, body)
+                except DiskFull as exc:
+                    log.events_only = True
+                    log.fail(str(exc.strerror))
+        except OSError as exc:
+            log.failed = True
+            log.fail(f"the session log cannot be written: {exc.strerror or exc}")
+        del buffer[:offset]
+    if not log.failed:
+        try:
+            log.finish()
+        except OSError as exc:
+            log.failed = True
+            log.fail(f"the session log cannot be closed: {exc.strerror or exc}")
+    with contextlib.suppress(OSError):
+        f.close()
+    if log.failed:
+        with contextlib.suppress(OSError):
+            os.truncate(path, log.good_offset)  # back to the last complete chunk: every record before it reads
+        raise SystemExit(1)
