@@ -24,6 +24,7 @@ from pathlib import Path
 
 import numpy as np
 
+from controller.backends.fri import protocol
 from controller.backends.fri.client import FriClient
 from controller.backends.fri.errors import FriFault
 from controller.backends.fri.protocol import (
@@ -110,7 +111,8 @@ def bench_codec(n: int) -> dict[str, tuple[float, float]]:
     data = encode_monitoring(sample_message())
     tau = np.linspace(-1, 1, 7)
     codecs: list[tuple[str, Callable[[bytes], MonitoringMessage], Callable[[CommandMessage], bytes]]] = [
-        ("hand-written", decode_monitoring, encode_command)
+        ("hand-written", decode_monitoring, encode_command),  # the robot's layout learnt (protocol._shape)
+        ("hand-written, general", protocol._decode_monitoring, encode_command),  # every datagram parsed in full
     ]
     try:
         from bench import fri_protobuf as pb
@@ -128,12 +130,12 @@ def bench_codec(n: int) -> dict[str, tuple[float, float]]:
         dec = per_message_us(lambda decode=decode: decode(data), n)  # type: ignore[misc]
         out[name] = (float(np.median(both)), float(np.percentile(both, 99)))
         print(
-            f"  {name:24s} decode + encode: median {np.median(both):6.1f} us, p99 {np.percentile(both, 99):6.1f} us"
+            f"  {name:26s} decode + encode: median {np.median(both):6.1f} us, p99 {np.percentile(both, 99):6.1f} us"
             f" (decode alone: median {np.median(dec):.1f} us)"
         )
-    if len(out) == 2:
-        (a, (ma, _)), (b, (mb, _)) = out.items()
-        print(f"  ratio {b} / {a}: {mb / ma:.2f}")
+    names = list(out)
+    for other in names[1:]:
+        print(f"  ratio {other} / {names[0]}: {out[other][0] / out[names[0]][0]:.2f}")
     return out
 
 

@@ -12,6 +12,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from controller.backends.fri import _wire as w
+from controller.backends.fri import protocol as _protocol
 from controller.backends.fri.errors import FriDecodeError, FriIdentifierError
 from controller.backends.fri.protocol import (
     COMMAND_MESSAGE_ID,
@@ -327,14 +328,20 @@ def test_corrupted_messages_give_fri_decode_errors_only(msg: MonitoringMessage, 
 
 # --- an independent codec agrees -------------------------------------------------------------------------
 
-pb = pytest.importorskip("bench.fri_protobuf", reason="the protobuf package (dev dependency) is not installed")
+try:
+    from bench import fri_protobuf as pb
+except ImportError:  # the protobuf package is a dev dependency
+    pb = None
+needs_protobuf = pytest.mark.skipif(pb is None, reason="the protobuf package (dev dependency) is not installed")
 
 
+@needs_protobuf
 @given(monitoring, st.booleans())
 def test_the_protobuf_package_reads_what_we_write(msg: MonitoringMessage, packed: bool) -> None:
     assert same(pb.decode_monitoring(encode_monitoring(msg, packed=packed)), msg)
 
 
+@needs_protobuf
 @given(monitoring)
 def test_we_read_what_the_protobuf_package_writes(msg: MonitoringMessage) -> None:
     ours = decode_monitoring(encode_monitoring(msg))
@@ -342,8 +349,68 @@ def test_we_read_what_the_protobuf_package_writes(msg: MonitoringMessage) -> Non
     assert same(decode_monitoring(parsed.SerializeToString()), ours)
 
 
+@needs_protobuf
 @given(commands)
 def test_command_encodings_are_byte_identical_to_the_protobuf_packages(msg: CommandMessage) -> None:
     if msg.wrench is None:  # protobuf writes every proto2 repeated double unpacked; we pack the wrench
         assert encode_command(msg) == pb.encode_command(msg)
     assert same(pb.decode_command(encode_command(msg)), msg)
+
+
+# --- the learnt layout (_shape) gives what the general decoder gives --------------------------------------
+
+
+def new_values(msg: MonitoringMessage, rng: np.random.Generator, counter: int) -> MonitoringMessage:
+    """The same layout with new values: counters of the same varint length, new vectors and timestamp."""
+    names = ["measured_q_rad", "measured_torque_nm", "external_torque_nm"]
+    names += [n for n in ("commanded_q_rad", "commanded_torque_nm", "ipo_q_rad") if getattr(msg, n) is not None]
+    vec = {name: rng.normal(size=7) for name in names}
+    return dataclasses.replace(
+        msg,
+        sequence_counter=counter,
+        reflected_sequence_counter=counter,
+        **vec,  # type: ignore[arg-type]
+    )
+
+
+@settings(max_examples=200)
+@given(monitoring, st.booleans(), st.integers(0, 2**32 - 1), st.data())
+def test_a_message_with_a_known_layout_decodes_as_the_general_decoder_does(
+    msg: MonitoringMessage, packed: bool, seed: int, data: st.DataObject
+) -> None:
+    rng = np.random.default_rng(seed)
+    counter = data.draw(st.integers(0, 127))  # one-byte varints, as in the learnt message below
+    first = dataclasses.replace(msg, sequence_counter=5, reflected_sequence_counter=6)
+    decode_monitoring(encode_monitoring(first, packed=packed))  # learnt
+    second = encode_monitoring(new_values(first, rng, counter), packed=packed)
+    general = _protocol._decode_monitoring(second)
+    assert same(decode_monitoring(second), general)
+    assert same(general, new_values(first, np.random.default_rng(seed), counter))
+    # and any corruption of it: the same message, or a FriDecodeError from both
+    corrupted = bytearray(second)
+    for _ in range(data.draw(st.integers(1, 3))):
+        corrupted[data.draw(st.integers(0, len(corrupted) - 1))] = data.draw(st.integers(0, 255))
+    try:
+        expected = _protocol._decode_monitoring(bytes(corrupted))
+    except FriDecodeError:
+        with pytest.raises(FriDecodeError):
+            decode_monitoring(bytes(corrupted))
+    else:
+        assert same(decode_monitoring(bytes(corrupted)), expected)
+
+
+def test_the_learnt_layout_is_used(monkeypatch: pytest.MonkeyPatch) -> None:
+    msg = sample_monitoring()
+    decode_monitoring(encode_monitoring(msg))
+    other = dataclasses.replace(msg, measured_q_rad=np.full(7, 0.5))
+
+    def general(buf: bytes) -> MonitoringMessage:
+        raise AssertionError("the general decoder was called")
+
+    monkeypatch.setattr(_protocol, "_decode_monitoring", general)
+    assert same(decode_monitoring(encode_monitoring(other)), other)
+    bad = bytearray(encode_monitoring(msg))
+    i = bytes(bad).index(struct.pack("<d", msg.measured_torque_nm[1]))
+    bad[i : i + 8] = struct.pack("<d", float("inf"))
+    with pytest.raises(FriDecodeError, match="not finite"):
+        decode_monitoring(bytes(bad))

@@ -11,6 +11,7 @@ from __future__ import annotations
 import math
 import struct
 from collections.abc import Sequence
+from itertools import chain
 from operator import itemgetter
 from typing import Any
 
@@ -147,6 +148,21 @@ class Fields:
                 raise FriDecodeError(f"{self.where}: field {n} is not a varint")
 
 
+def read_three_varints(buf: bytes, start: int, end: int) -> tuple[int, int, int] | None:
+    """Fields 1, 2, 3 as varints, in this order and nothing else, in buf[start:end] (a MessageHeader as
+    usually written): their values, or None if laid out otherwise."""
+    if start >= end or buf[start] != 0x08:
+        return None
+    a, pos = read_varint(buf, start + 1, end)
+    if pos >= end or buf[pos] != 0x10:
+        return None
+    b, pos = read_varint(buf, pos + 1, end)
+    if pos >= end or buf[pos] != 0x18:
+        return None
+    c, pos = read_varint(buf, pos + 1, end)
+    return (a, b, c) if pos == end else None
+
+
 def as_uint32(value: int, where: str) -> int:
     """A uint32 field's value; FriDecodeError beyond 2**32 - 1."""
     if value > UINT32_MAX:
@@ -168,6 +184,7 @@ def join_ranges(buf: bytes, ranges: Sequence[tuple[int, int]]) -> tuple[bytes, i
 
 
 _UNPACKED7 = struct.Struct("<" + "Bd" * 7)  # key 0x09 (field 1, fixed64) before each of 7 doubles
+_NINES = (9,) * 7
 _PACKED7 = struct.Struct("<BB7d")  # key 0x0A (field 1, LEN), length 56, 7 doubles
 
 
@@ -281,5 +298,5 @@ def write_doubles(values: Sequence[float], packed: bool) -> bytes:
     if packed:
         return bytes((0x0A,)) + write_varint(8 * n) + struct.pack(f"<{n}d", *values)
     if n == 7:
-        return _UNPACKED7.pack(*[x for v in values for x in (9, v)])
+        return _UNPACKED7.pack(*chain.from_iterable(zip(_NINES, values, strict=True)))
     return b"".join(b"\x09" + struct.pack("<d", v) for v in values)

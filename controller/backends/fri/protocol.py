@@ -13,10 +13,15 @@ Encoders validate their input (ValueError: counters beyond uint32, not 7 finite 
 wrench values) and write joint values unpacked and the wrench packed, as KUKA's client does (packed=True:
 all packed).
 
-Why hand-written and not the `protobuf` package (measured by `python -m bench.fri`, same process, 2-core
-development machine, 2026-12-14; docs/performance.md): decode + encode of one monitoring message and its
-command answer took 12 us median here against 24 us with protobuf 7.37 (upb) building the same validated
-dataclasses, the arrays being the cost there, and no generated code or descriptor pool to ship.
+Why hand-written and not the `protobuf` package: measured side by side (`python -m bench.fri`, same process,
+2-core development machine shared with other work, load average ~5, 2026-12-14; docs/performance.md), decoding
+a monitoring message and encoding its torque answer took 22 us median (decode 14 us; 44 us when every
+datagram goes through the general decoder) against 48 us (decode 41 us) with protobuf 7.37 (upb) building the
+same validated dataclasses: its C parser takes under 2 us, but reading the fields back into Python and numpy
+costs the rest. The decoder learns a robot's layout (_shape: the same fields every cycle, new values) and then
+reads only the values; the general decoder handles every other datagram, with the same result. No generated
+code or descriptor pool to ship; bench/fri_protobuf.py keeps the protobuf codec, for the benchmark and as an
+independent check in the tests.
 """
 
 from __future__ import annotations
@@ -30,6 +35,7 @@ from typing import TypeVar
 import numpy as np
 
 from controller.backends.fri import _wire as w
+from controller.backends.fri._shape import Shape, Values, learn
 from controller.backends.fri.errors import FriDecodeError, FriIdentifierError
 
 MONITOR_MESSAGE_ID = 0x245142  # 2380098
@@ -157,6 +163,13 @@ def _enum(kind: type[E], value: int, where: str) -> E:
 def _header(buf: bytes, rng: list[tuple[int, int]] | None, expected_id: int, where: str) -> tuple[int, int]:
     if rng is None:
         raise FriDecodeError(f"{where}: required field header (1) missing")
+    if len(rng) == 1:  # the usual header: three varints in order, read directly
+        a, b = rng[0]
+        v = w.read_three_varints(buf, a, b)
+        if v is not None:
+            if v[0] != expected_id:
+                raise FriIdentifierError(v[0], expected_id)
+            return w.as_uint32(v[1], "sequenceCounter"), w.as_uint32(v[2], "reflectedSequenceCounter")
     f = w.Fields(*w.join_ranges(buf, rng), f"{where}.header")
     f.only_varint((1, 2, 3))
     identifier = w.as_uint32(f.required(1, "messageIdentifier"), "messageIdentifier")
@@ -300,10 +313,57 @@ def _monitor_data(
     )
 
 
+_LAYOUTS: dict[int, tuple[Shape, MonitoringMessage]] = {}  # by datagram length: a learnt layout, its message
+MAX_LAYOUTS = 16
+
+
 def decode_monitoring(data: bytes) -> MonitoringMessage:
-    """A FRIMonitoringMessage datagram -> MonitoringMessage. FriDecodeError (FriIdentifierError) if invalid."""
+    """A FRIMonitoringMessage datagram -> MonitoringMessage. FriDecodeError (FriIdentifierError) if invalid.
+
+    A datagram with the layout of one decoded before (_shape: same fields, enums and lengths; new values) is
+    read directly, the rest by the general decoder, with the same result (tests/test_fri_protocol.py)."""
     _check_size(data)
     buf = bytes(data)
+    known = _LAYOUTS.get(len(buf))
+    if known is not None:
+        values = known[0].read(buf)
+        if values is not None:
+            return _from_layout(known[1], values)
+    msg = _decode_monitoring(buf)
+    shape = learn(buf)
+    if shape is not None:
+        if len(_LAYOUTS) >= MAX_LAYOUTS:
+            _LAYOUTS.clear()
+        _LAYOUTS[len(buf)] = (shape, msg)
+    return msg
+
+
+def _from_layout(template: MonitoringMessage, v: Values) -> MonitoringMessage:
+    vec = v.vectors
+    return MonitoringMessage(
+        sequence_counter=v.sequence,
+        reflected_sequence_counter=v.reflected,
+        session_state=template.session_state,
+        quality=template.quality,
+        measured_q_rad=vec[3, 1],
+        measured_torque_nm=vec[3, 2],
+        external_torque_nm=vec[3, 5],
+        send_period_ms=template.send_period_ms,
+        receive_multiplier=template.receive_multiplier,
+        safety_state=template.safety_state,
+        operation_mode=template.operation_mode,
+        drive_states=template.drive_states,
+        control_mode=template.control_mode,
+        client_command_mode=template.client_command_mode,
+        commanded_q_rad=vec.get((3, 3)),
+        commanded_torque_nm=vec.get((3, 4)),
+        ipo_q_rad=vec.get((5, 1)),
+        timestamp_s=None if v.sec is None else v.sec + (v.nanosec or 0) * 1e-9,
+    )
+
+
+def _decode_monitoring(buf: bytes) -> MonitoringMessage:
+    """The general decoder (every layout)."""
     top = w.Fields(buf, 0, len(buf), "FRIMonitoringMessage")
     lens = top.lens
     seq, reflected = _header(buf, lens.get(1), MONITOR_MESSAGE_ID, "FRIMonitoringMessage")
@@ -415,9 +475,9 @@ def _u32(value: int, name: str) -> int:
 
 def _values(values: object, count: int, name: str) -> list[float]:
     arr = np.asarray(values, dtype=float)
-    if arr.shape != (count,) or not np.isfinite(arr).all():
+    out: list[float] = arr.tolist() if arr.shape == (count,) else []
+    if len(out) != count or not all(map(math.isfinite, out)):
         raise ValueError(f"{name} must be {count} finite numbers, got {values!r}")
-    out: list[float] = arr.tolist()
     return out
 
 
@@ -425,13 +485,18 @@ def _joint_field(number: int, values: object, name: str, packed: bool) -> bytes:
     return w.write_len(number, w.write_doubles(_values(values, FRI_JOINTS, name), packed))
 
 
+_ID_FIELDS = {i: w.write_varint_field(1, i) for i in (MONITOR_MESSAGE_ID, COMMAND_MESSAGE_ID)}
+
+
 def _header_bytes(identifier: int, seq: int, reflected: int) -> bytes:
-    return w.write_len(
-        1,
-        w.write_varint_field(1, identifier)
-        + w.write_varint_field(2, _u32(seq, "sequence_counter"))
-        + w.write_varint_field(3, _u32(reflected, "reflected_sequence_counter")),
+    payload = (
+        _ID_FIELDS[identifier]
+        + b"\x10"
+        + w.write_varint(_u32(seq, "sequence_counter"))
+        + b"\x18"
+        + w.write_varint(_u32(reflected, "reflected_sequence_counter"))
     )
+    return b"\x0a" + bytes((len(payload),)) + payload  # at most 17 bytes: a one-byte length
 
 
 def _finish(out: bytes) -> bytes:
