@@ -218,20 +218,12 @@ class FriEmulator:
         latencies: list[float] = []
         sent_at: dict[int, float] = {}
         done: set[str] = set()
-        state_before: SessionState | None = None
         t0 = time.perf_counter()
+        msg, data = self._prepare(0, 0.0, done, report)
+        previous = msg
         for k in range(n):
             t_k = k * period
-            replace = self._timed_faults(t_k, done)
-            msg = self._monitoring(k)
-            if msg.session_state != state_before:
-                report.states.append((round(t_k, 6), msg.session_state.name))
-                state_before = msg.session_state
-            data = encode_monitoring(msg)
-            if replace == "wrong_id":
-                data = _with_identifier(data, COMMAND_MESSAGE_ID)
-            elif replace == "garbage":
-                data = os.urandom(64)
+            self._await(k - 1, previous, t0 + t_k, sent_at, latencies, report)  # until message k is due
             now = time.perf_counter()
             if now > t0 + t_k + 0.5 * period:  # behind (the machine was busy): the schedule restarts from now
                 t0 = now - t_k
@@ -240,14 +232,17 @@ class FriEmulator:
             self._link.flush(now)
             sent_at[k] = now
             report.messages += 1
-            answered = self._await(k, msg, t0 + t_k + period, sent_at, latencies, report)
+            answered = self._await(k, msg, t0 + t_k + period, sent_at, latencies, report, until_judged=True)
             self._policy.record(answered)
             if k not in self._judged:
                 self._judged[k] = "missing"
                 report.missing += 1
-            self._step()
+            self._step()  # as soon as the answer is in: the next message is ready when due
             sent_at.pop(k - 50, None)  # keep the last 50 for late answers
             self._judged.pop(k - 50, None)
+            previous = msg
+            if k + 1 < n:
+                msg, data = self._prepare(k + 1, (k + 1) * period, done, report)
         self._drain(sent_at, latencies, report, time.perf_counter() + 2 * period)
         if latencies:
             report.latency_median_ms = 1e3 * statistics.median(latencies)
@@ -257,6 +252,19 @@ class FriEmulator:
         report.link = self._link.counts
         return report
 
+    def _prepare(self, k: int, t_k: float, done: set[str], report: EmulatorReport) -> tuple[MonitoringMessage, bytes]:
+        """Message k (due at t_k s) and its datagram, the faults due by then applied."""
+        replace = self._timed_faults(t_k, done)
+        msg = self._monitoring(k)
+        if not report.states or report.states[-1][1] != msg.session_state.name:
+            report.states.append((round(t_k, 6), msg.session_state.name))
+        data = encode_monitoring(msg)
+        if replace == "wrong_id":
+            data = _with_identifier(data, COMMAND_MESSAGE_ID)
+        elif replace == "garbage":
+            data = os.urandom(64)
+        return msg, data
+
     def _await(
         self,
         k: int,
@@ -265,13 +273,15 @@ class FriEmulator:
         sent_at: dict[int, float],
         latencies: list[float],
         report: EmulatorReport,
+        until_judged: bool = False,
     ) -> bool:
-        """Read answers until the deadline; True if message k was answered on time and correctly."""
+        """Read answers until the deadline (or, until_judged, until message k's answer is in); True if
+        message k was answered on time and correctly."""
         answered = False
         while True:
             now = time.perf_counter()
             self._link.flush(now)
-            if now >= deadline:
+            if now >= deadline or (until_judged and k in self._judged):
                 return answered
             due = self._link.next_due()
             timeout = min(deadline, due if due is not None else deadline) - now
