@@ -10,7 +10,31 @@ import { api, ApiError, token, withLogin } from "/web/common.js";
 const sessionId = Number(location.pathname.split("/").filter(Boolean).pop());
 const canvas = document.getElementById("map");
 const ctx = canvas.getContext("2d");
-const MARGIN = { left: 56, right: 16, top: 16, bottom: 44 };
+// The map fills the window (fitCanvas): drawn in CSS pixels of size W x H, at the screen's pixel ratio; sizes of
+// text and markers scale with it (unit()), so that they read from 2 m on a large screen as on a laptop.
+let W = canvas.width;
+let H = canvas.height;
+let MARGIN = { left: 56, right: 16, top: 16, bottom: 44 };
+const unit = () => Math.max(1, Math.min(W, H) / 620);
+
+function fitCanvas() {
+  const box = canvas.parentElement.getBoundingClientRect();
+  const top = canvas.getBoundingClientRect().top + window.scrollY;
+  const legend = document.querySelector(".legend").getBoundingClientRect().height || 24;
+  const w = Math.max(320, Math.floor(box.width));
+  const h = Math.max(300, Math.floor(window.innerHeight - (top - window.scrollY) - legend - 24));
+  if (w === W && h === H && canvas.width === Math.round(w * devicePixelRatio)) return;
+  W = w;
+  H = h;
+  const dpr = window.devicePixelRatio || 1;
+  canvas.width = Math.round(W * dpr);
+  canvas.height = Math.round(H * dpr);
+  canvas.style.width = `${W}px`;
+  canvas.style.height = `${H}px`;
+  ctx.setTransform(dpr, 0, 0, dpr, 0, 0);
+  const u = unit();
+  MARGIN = { left: Math.round(64 * u), right: Math.round(16 * u), top: Math.round(16 * u), bottom: Math.round(56 * u) };
+}
 const TRAIL_S = 2.0;
 const ENDED = new Set(["finished", "stopped", "safe_state", "failed"]);
 
@@ -55,10 +79,11 @@ function frame() {
   const pe1 = view.pe_deg[view.pe_deg.length - 1] + step(view.pe_deg) / 2;
   const se0 = view.se_deg[0] - step(view.se_deg) / 2;
   const se1 = view.se_deg[view.se_deg.length - 1] + step(view.se_deg) / 2;
-  const w = canvas.width - MARGIN.left - MARGIN.right;
-  const h = canvas.height - MARGIN.top - MARGIN.bottom;
+  const w = W - MARGIN.left - MARGIN.right;
+  const h = H - MARGIN.top - MARGIN.bottom;
   const s = Math.min(w / (pe1 - pe0), h / (se1 - se0));
-  const x = (pe) => MARGIN.left + (pe - pe0) * s;
+  const left = MARGIN.left + (w - (pe1 - pe0) * s) / 2; // centred in the width it has
+  const x = (pe) => left + (pe - pe0) * s;
   const y = (se) => MARGIN.top + (se1 - se) * s;
   return { pe0, pe1, se0, se1, s, x, y };
 }
@@ -107,30 +132,35 @@ function drawEllipse(f, zone) {
   ctx.beginPath();
   ctx.ellipse(0, 0, 1 / Math.sqrt(l1), 1 / Math.sqrt(l2), 0, 0, 2 * Math.PI);
   ctx.restore();
-  ctx.fillStyle = "rgba(210, 210, 210, 0.45)";
+  ctx.fillStyle = "rgba(230, 230, 230, 0.55)";
   ctx.fill();
-  ctx.setLineDash([6, 4]);
+  const u = unit();
+  ctx.strokeStyle = "#000000"; // a black edge under the white dashes: visible on light and dark strain alike
+  ctx.lineWidth = 4 * u;
+  ctx.stroke();
+  ctx.setLineDash([8 * u, 5 * u]);
   ctx.strokeStyle = "#ffffff";
-  ctx.lineWidth = 1.5;
+  ctx.lineWidth = 2.5 * u;
   ctx.stroke();
   ctx.setLineDash([]);
 }
 
 function drawAxes(f) {
-  ctx.fillStyle = "#9aa7b4";
+  const u = unit();
+  ctx.fillStyle = "#c5d0db";
   ctx.strokeStyle = "rgba(255, 255, 255, 0.15)";
-  ctx.font = "12px system-ui, sans-serif";
+  ctx.font = `${Math.round(14 * u)}px system-ui, sans-serif`;
   ctx.textAlign = "center";
   for (let pe = Math.ceil(f.pe0 / 20) * 20; pe <= f.pe1; pe += 20) {
-    ctx.fillText(`${pe}°`, f.x(pe), f.y(f.se0) + 16);
+    ctx.fillText(`${pe}°`, f.x(pe), f.y(f.se0) + 18 * u);
   }
-  ctx.fillText("plane of elevation", f.x((f.pe0 + f.pe1) / 2), f.y(f.se0) + 34);
+  ctx.fillText("plane of elevation", f.x((f.pe0 + f.pe1) / 2), f.y(f.se0) + 40 * u);
   ctx.textAlign = "right";
   for (let se = Math.ceil(f.se0 / 20) * 20; se <= f.se1; se += 20) {
-    ctx.fillText(`${se}°`, f.x(f.pe0) - 6, f.y(se) + 4);
+    ctx.fillText(`${se}°`, f.x(f.pe0) - 6 * u, f.y(se) + 5 * u);
   }
   ctx.save();
-  ctx.translate(14, f.y((f.se0 + f.se1) / 2));
+  ctx.translate(f.x(f.pe0) - 48 * u, f.y((f.se0 + f.se1) / 2));
   ctx.rotate(-Math.PI / 2);
   ctx.textAlign = "center";
   ctx.fillText("shoulder elevation", 0, 0);
@@ -163,7 +193,7 @@ function draw() {
 
 function drawFrame() {
   stats.frames += 1;
-  ctx.clearRect(0, 0, canvas.width, canvas.height);
+  ctx.clearRect(0, 0, W, H);
   if (!view) return;
   const f = frame();
   const index = latest && Number.isInteger(latest.map_index) ? latest.map_index : nearestMap(latest && latest.alpha);
@@ -196,34 +226,51 @@ function nearestMap(alpha) {
 function drawTrail(f, index) {
   const points = trail.filter((p) => p.map === index);
   if (points.length < 2) return;
-  ctx.strokeStyle = "rgba(255, 255, 255, 0.55)";
-  ctx.lineWidth = 2;
+  ctx.strokeStyle = "rgba(255, 255, 255, 0.6)";
+  ctx.lineWidth = 3 * unit();
   ctx.beginPath();
   points.forEach((p, i) => (i ? ctx.lineTo(f.x(p.pe), f.y(p.se)) : ctx.moveTo(f.x(p.pe), f.y(p.se))));
   ctx.stroke();
 }
 
+/** Stroke the current path twice: a wide black line under a narrower coloured one (readable on any strain). */
+function outlined(colour, width) {
+  ctx.strokeStyle = "#000000";
+  ctx.lineWidth = width + 4 * unit();
+  ctx.stroke();
+  ctx.strokeStyle = colour;
+  ctx.lineWidth = width;
+  ctx.stroke();
+}
+
 function drawPose(f, m) {
   const [, pe, se] = m.alpha;
+  const u = unit();
+  const dot = 12 * u;
   if (m.unsafe && m.alpha_ref) {
     const [, peRef, seRef] = m.alpha_ref;
-    ctx.strokeStyle = "#ff7043";
-    ctx.lineWidth = 3;
+    const ring = 22 * u; // larger than the dot: both stay visible when they are close
     ctx.beginPath();
     ctx.moveTo(f.x(pe), f.y(se));
     ctx.lineTo(f.x(peRef), f.y(seRef));
-    ctx.stroke();
+    outlined("#ffd54f", 4 * u);
     ctx.beginPath();
-    ctx.arc(f.x(peRef), f.y(seRef), 9, 0, 2 * Math.PI);
-    ctx.lineWidth = 3;
-    ctx.stroke(); // the guiding reference: the closest safe pose
+    ctx.arc(f.x(peRef), f.y(seRef), ring, 0, 2 * Math.PI);
+    outlined("#ffd54f", 5 * u); // the guiding reference: the closest safe pose, a ring to move into
   }
   ctx.beginPath();
-  ctx.arc(f.x(pe), f.y(se), 7, 0, 2 * Math.PI);
+  if (m.unsafe) {
+    // guided: a diamond, not only another colour
+    ctx.moveTo(f.x(pe), f.y(se) - dot * 1.3);
+    ctx.lineTo(f.x(pe) + dot * 1.3, f.y(se));
+    ctx.lineTo(f.x(pe), f.y(se) + dot * 1.3);
+    ctx.lineTo(f.x(pe) - dot * 1.3, f.y(se));
+    ctx.closePath();
+  } else ctx.arc(f.x(pe), f.y(se), dot, 0, 2 * Math.PI);
   ctx.fillStyle = m.unsafe ? "#ff7043" : "#ffffff";
   ctx.fill();
-  ctx.strokeStyle = "#10151c";
-  ctx.lineWidth = 2;
+  ctx.strokeStyle = "#000000";
+  ctx.lineWidth = 3 * u;
   ctx.stroke();
 }
 
@@ -424,6 +471,9 @@ async function start() {
   document.getElementById("back").href = `/?patient=${session.patient_id}`;
   await loadView();
   document.getElementById("main").hidden = false;
+  fitCanvas();
+  window.addEventListener("resize", fitCanvas);
+  setInterval(fitCanvas, 500); // the controls and a longer banner move the map down: fit it again
   requestAnimationFrame(loop);
   if (ENDED.has(session.status)) showEnded(session);
   else connect();
