@@ -84,10 +84,11 @@ def start(settings: Settings) -> AppContext:
     if done.demo_patient_id is not None:
         print(f"cuffguard: imported the demo patient (id {done.demo_patient_id})", flush=True)
     if done.admin_username is not None:
-        if done.generated_password is not None:
+        if done.password_file is not None:  # never the password itself: console output ends up in logs
             print(
-                f"cuffguard: created the clinician account {done.admin_username!r} with the one-time password "
-                f"{done.generated_password}  (shown once: change it at PUT /api/users/me/password)",
+                f"cuffguard: created the clinician account {done.admin_username!r} with a one-time password, in "
+                f"{done.password_file} (readable by this user only); log in with it and choose your own (the "
+                "dashboard asks; PUT /api/users/me/password), which deletes the file",
                 flush=True,
             )
         else:

@@ -50,7 +50,7 @@ def accounts(api: httpx.Client) -> dict[str, object]:
     api.put(f"/api/patients/{own['id']}/threshold", json={"overall_percent": 2.4})
     for name, role, pid in (("pat1", "patient", own["id"]), ("robot1", "service", None)):
         r = api.post(
-            "/api/users", json={"username": name, "password": "long-enough-pw", "role": role, "patient_id": pid}
+            "/api/users", json={"username": name, "password": "long-enough-password", "role": role, "patient_id": pid}
         )
         assert r.status_code == 201, r.text
     return {"own": own, "other": other, "maps": maps}
@@ -58,7 +58,7 @@ def accounts(api: httpx.Client) -> dict[str, object]:
 
 def test_patient_role_reads_only_its_own(server: ServerProcess, accounts: dict) -> None:
     own, other, maps = accounts["own"]["id"], accounts["other"]["id"], accounts["maps"]["id"]
-    with login(server.url, "pat1", "long-enough-pw") as c:
+    with login(server.url, "pat1", "long-enough-password") as c:
         assert [p["id"] for p in c.get("/api/patients").json()] == [own]
         for path in (f"/api/patients/{own}", f"/api/patients/{own}/maps", f"/api/patients/{own}/maps/{maps}/file",
                      f"/api/patients/{own}/threshold", f"/api/patients/{own}/zones"):  # fmt: skip
@@ -75,7 +75,7 @@ def test_patient_role_reads_only_its_own(server: ServerProcess, accounts: dict) 
 
 def test_service_role_reads_patients_but_does_not_write(server: ServerProcess, accounts: dict) -> None:
     other = accounts["other"]["id"]
-    with login(server.url, "robot1", "long-enough-pw") as c:
+    with login(server.url, "robot1", "long-enough-password") as c:
         assert c.get(f"/api/patients/{other}").status_code == 200
         assert len(c.get("/api/patients").json()) >= 2
         assert c.patch(f"/api/patients/{other}", json={"notes": "x"}).status_code == 403
@@ -87,15 +87,17 @@ def test_service_role_reads_patients_but_does_not_write(server: ServerProcess, a
 
 def test_user_input_is_validated(api: httpx.Client) -> None:
     bad = [
-        {"username": "p2", "password": "long-enough-pw", "role": "patient"},  # no patient_id
+        {"username": "p2", "password": "long-enough-password", "role": "patient"},  # no patient_id
         {"username": "s2", "password": "short", "role": "service"},
-        {"username": "../x", "password": "long-enough-pw", "role": "service"},
-        {"username": "s3", "password": "long-enough-pw", "role": "root"},
-        {"username": "p3", "password": "long-enough-pw", "role": "patient", "patient_id": 999999},
+        {"username": "../x", "password": "long-enough-password", "role": "service"},
+        {"username": "s3", "password": "long-enough-password", "role": "root"},
+        {"username": "p3", "password": "long-enough-password", "role": "patient", "patient_id": 999999},
     ]
     for body in bad:
         assert api.post("/api/users", json=body).status_code == 422, body
     assert (
-        api.post("/api/users", json={"username": "clinician", "password": "x" * 9, "role": "service"}).status_code
+        api.post(
+            "/api/users", json={"username": "clinician", "password": "long-enough-password", "role": "service"}
+        ).status_code
         == 409
     )

@@ -72,17 +72,17 @@ def test_a_crash_mid_write_loses_nothing_committed(tmp_path: Path) -> None:
 
 
 def test_change_password(server: ServerProcess, api: httpx.Client) -> None:
-    api.post("/api/users", json={"username": "pwuser", "password": "first-password", "role": "service"})
-    with login(server.url, "pwuser", "first-password") as c:
-        body = {"current_password": "wrong-one", "new_password": "second-password"}
+    api.post("/api/users", json={"username": "pwuser", "password": "a first pass phrase", "role": "service"})
+    with login(server.url, "pwuser", "a first pass phrase") as c:
+        body = {"current_password": "wrong-one", "new_password": "then a second phrase"}
         assert c.put("/api/users/me/password", json=body).status_code == 401
         assert c.put("/api/users/me/password", json={**body, "new_password": "short"}).status_code == 422
-        body["current_password"] = "first-password"
+        body["current_password"] = "a first pass phrase"
         assert c.put("/api/users/me/password", json=body).status_code == 204
         assert c.get("/api/users/me").status_code == 401  # the old token is revoked with the old password
-    bad = httpx.post(f"{server.url}/api/auth/token", data={"username": "pwuser", "password": "first-password"})
+    bad = httpx.post(f"{server.url}/api/auth/token", data={"username": "pwuser", "password": "a first pass phrase"})
     assert bad.status_code == 401
-    with login(server.url, "pwuser", "second-password") as c:
+    with login(server.url, "pwuser", "then a second phrase") as c:
         assert c.get("/api/users/me").json()["username"] == "pwuser"
     assert "pwuser" in [u["username"] for u in api.get("/api/users").json()]
     assert (

@@ -126,8 +126,8 @@ def test_live_job_stream_needs_a_valid_token(server: ServerProcess) -> None:
 
 
 def test_only_clinicians_start_or_cancel_jobs(api: httpx.Client, server: ServerProcess, patient: dict) -> None:
-    api.post("/api/users", json={"username": "jobsvc", "password": "long-enough-pw", "role": "service"})
-    with login(server.url, "jobsvc", "long-enough-pw") as c:
+    api.post("/api/users", json={"username": "jobsvc", "password": "long-enough-password", "role": "service"})
+    with login(server.url, "jobsvc", "long-enough-password") as c:
         assert c.post(f"/api/patients/{patient['id']}/maps/generate", json=TINY).status_code == 403
         assert c.post("/api/jobs/1/cancel").status_code == 403
         assert c.get(f"/api/patients/{patient['id']}/jobs").status_code == 200

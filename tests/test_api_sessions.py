@@ -198,8 +198,10 @@ def test_roles(api: httpx.Client, server: ServerProcess, patient_with_maps: tupl
     other = api.post("/api/sessions", json={**DEMO, "patient_id": patient["id"], "threshold": {"overall_percent": 3}})
     assert other.status_code == 201, other.text
     for name, role, pid in (("sespat", "patient", 1), ("sessvc", "service", None)):
-        api.post("/api/users", json={"username": name, "password": "long-enough-pw", "role": role, "patient_id": pid})
-    with login(server.url, "sespat", "long-enough-pw") as c:
+        api.post(
+            "/api/users", json={"username": name, "password": "long-enough-password", "role": role, "patient_id": pid}
+        )
+    with login(server.url, "sespat", "long-enough-password") as c:
         assert c.get(f"/api/sessions/{own['id']}").status_code == 200
         assert c.get(f"/api/sessions/{own['id']}/summary").status_code == 409  # its own; no log yet
         assert c.get(f"/api/sessions/{other.json()['id']}").status_code == 403
@@ -212,7 +214,7 @@ def test_roles(api: httpx.Client, server: ServerProcess, patient_with_maps: tupl
                      ("PUT", f"/api/sessions/{sid}/threshold"))  # fmt: skip
         for method, path in forbidden:
             assert c.request(method, path, json=DEMO).status_code == 403, (method, path)
-    with login(server.url, "sessvc", "long-enough-pw") as c:
+    with login(server.url, "sessvc", "long-enough-password") as c:
         assert c.post("/api/sessions", json=DEMO).status_code == 201
         assert c.get("/api/sessions").status_code == 200
     sid = own["id"]

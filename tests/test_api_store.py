@@ -3,7 +3,6 @@ tables, orphaned files swept, weak secrets refused outside development."""
 
 from __future__ import annotations
 
-import re
 from pathlib import Path
 
 import httpx
@@ -25,12 +24,15 @@ from app.store.tables import Base
 pytest_plugins = ("conftest_api",)
 
 
-def test_first_start_prints_a_one_time_password_and_data_survive_a_restart(tmp_path: Path) -> None:
+def test_first_start_makes_a_one_time_password_and_data_survive_a_restart(tmp_path: Path) -> None:
     server = ServerProcess(tmp_path, env={"CUFFGUARD_ADMIN_PASSWORD": ""}).start()
     try:
-        match = re.search(r"one-time password (\S+)", server.output())
-        assert match, server.output()
-        password = match.group(1)
+        assert "one-time password" in server.output()  # where it is (tests/test_api_first_login.py: the rest)
+        one_time = (tmp_path / "initial-admin-password").read_text().strip()
+        password = "a password of my own choosing"
+        with login(server.url, password=one_time) as c:
+            change = {"current_password": one_time, "new_password": password}
+            assert c.put("/api/users/me/password", json=change).status_code == 204
         assert (
             httpx.post(f"{server.url}/api/auth/token", json={"username": "clinician", "password": ""}).status_code
             == 422
@@ -67,7 +69,7 @@ def test_migrations_build_exactly_the_tables(tmp_path: Path) -> None:
 def test_orphan_files_are_swept_and_in_use_maps_refused(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
     from app.main import start
 
-    settings = Settings(data_dir=tmp_path, admin_password="long-enough-pw", environment="development")
+    settings = Settings(data_dir=tmp_path, admin_password="long-enough-password", environment="development")
     context = start(settings)
     orphan = settings.maps_dir / ("0" * 32 + ".npz")
     orphan.write_bytes(b"left by a crash")
@@ -126,7 +128,9 @@ def test_a_broken_demo_profile_does_not_stop_the_first_start(tmp_path: Path) -> 
         ' "affected_side": "right", "p_base_shoulder_m": [0, 0.9, 0.8]}'
     )
     (demo / "strainmaps.npz").write_bytes(b"not a strain-map file")
-    settings = Settings(data_dir=tmp_path / "data", profiles_dir=tmp_path / "profiles", admin_password="long-enough-pw")
+    settings = Settings(
+        data_dir=tmp_path / "data", profiles_dir=tmp_path / "profiles", admin_password="long-enough-password"
+    )
     context = start(settings)
     with context.sessions() as db:
         (patient,) = patients_store.list_patients(db)
@@ -135,7 +139,9 @@ def test_a_broken_demo_profile_does_not_stop_the_first_start(tmp_path: Path) -> 
     context.close()
     (demo / "patient.json").write_text("{broken")
     context = start(
-        Settings(data_dir=tmp_path / "data2", profiles_dir=tmp_path / "profiles", admin_password="pw-long-1")
+        Settings(
+            data_dir=tmp_path / "data2", profiles_dir=tmp_path / "profiles", admin_password="another-long-password"
+        )
     )
     with context.sessions() as db:
         assert patients_store.list_patients(db) == []
@@ -147,7 +153,7 @@ def test_control_profile_is_what_the_control_process_takes(tmp_path: Path) -> No
     from app.models.threshold import ThresholdBase
     from controller.control.config import PatientPlacement, SessionConfig
 
-    context = start(Settings(data_dir=tmp_path, admin_password="long-enough-pw"))
+    context = start(Settings(data_dir=tmp_path, admin_password="long-enough-password"))
     with context.sessions() as db:
         demo = patients_store.get_patient(db, 1)
         row = maps_store.latest_maps(db, 1)

@@ -43,7 +43,7 @@ def test_the_3d_view_is_reached_only_through_the_api_with_the_sessions_rules(
     patient, _ = patient_with_maps
     other = api.post("/api/sessions", json={**FAST, "patient_id": patient["id"], "threshold": {"overall_percent": 3}})
     other = other.json()["id"]
-    api.post("/api/users", json={"username": "viewpat", "password": "long-enough-pw", "role": "patient",
+    api.post("/api/users", json={"username": "viewpat", "password": "long-enough-password", "role": "patient",
                                  "patient_id": patient["id"]})  # fmt: skip
     assert api.post(f"/api/sessions/{sid}/start").status_code == 200
     try:
@@ -54,7 +54,7 @@ def test_the_3d_view_is_reached_only_through_the_api_with_the_sessions_rules(
         page = f"{server.url}/api/sessions/{sid}/viewer/"
         assert httpx.get(page).status_code == 401  # no token
         assert httpx.get(f"{page}?token=garbage").status_code == 401
-        with login(server.url, "viewpat", "long-enough-pw") as patient_client:
+        with login(server.url, "viewpat", "long-enough-password") as patient_client:
             assert patient_client.get(f"/api/sessions/{sid}/viewer/").status_code == 403  # another patient's
             assert patient_client.get("/api/viewer").json()["session_id"] is None  # not even which one
         assert api.get(f"/api/sessions/{other}/viewer/").status_code == 409  # may read it, but it is not shown

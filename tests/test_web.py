@@ -146,11 +146,11 @@ def test_dashboard_login_patients_threshold_zone_preview(page: Page, server: Ser
 def test_a_patient_account_gets_a_pointer_not_the_dashboard(
     page: Page, server: ServerProcess, api: httpx.Client
 ) -> None:
-    made = api.post("/api/users", json={"username": "webpatient", "password": "long-enough-pw", "role": "patient",
+    made = api.post("/api/users", json={"username": "webpatient", "password": "long-enough-password", "role": "patient",
                                         "patient_id": 1})  # fmt: skip
     assert made.status_code in (201, 409), made.text
     page.page.goto(f"{server.url}/")
-    page.login("webpatient", "long-enough-pw")
+    page.login("webpatient", "long-enough-password")
     page.page.wait_for_selector("#patient-greeting:text('Hello, Demo Patient')")
     assert page.page.locator("#clinician").is_hidden() and page.page.locator("#patients").is_hidden()
     assert page.external == [] and page.errors == []  # no 403 from the clinicians' calls

@@ -84,9 +84,68 @@ const LOGIN_FORM = `
     <p class="error" role="alert"></p>
   </form>`;
 
-/** Show the login form in `box` until a login succeeds; resolves then. */
+const CHANGE_FORM = `
+  <form>
+    <h2>Choose your own password</h2>
+    <p>This account still has the one-time password the server made. Choose your own to go on: at least
+      15 characters (a few unrelated words are easiest), not a common one.</p>
+    <label for="new-password">New password</label>
+    <input id="new-password" name="new_password" type="password" autocomplete="new-password" minlength="15" required>
+    <label for="new-password-again">New password again</label>
+    <input id="new-password-again" name="again" type="password" autocomplete="new-password" minlength="15" required>
+    <button type="submit">Change password</button>
+    <p class="error" role="alert"></p>
+  </form>`;
+
+/** The token for `credentials` (a FormData or URLSearchParams of username and password); Error with the reason. */
+async function fetchToken(credentials) {
+  const response = await fetch("/api/auth/token", { method: "POST", body: new URLSearchParams(credentials) });
+  const body = await response.json();
+  if (!response.ok) throw new Error(typeof body.detail === "string" ? body.detail : "login failed");
+  return body;
+}
+
+/** An account that must replace its one-time password (the first start's): ask for a new one in `box`, change
+ * it (PUT /api/users/me/password with the one-time login's token), then log in with it; resolves then. */
+function changeOneTimePassword(box, username, current, oneTimeToken) {
+  box.innerHTML = CHANGE_FORM;
+  const form = box.querySelector("form");
+  const error = box.querySelector(".error");
+  return new Promise((resolve) => {
+    form.onsubmit = async (event) => {
+      event.preventDefault();
+      error.textContent = "";
+      const data = new FormData(form);
+      if (data.get("new_password") !== data.get("again")) {
+        error.textContent = "the two new passwords differ";
+        return;
+      }
+      const change = { current_password: current, new_password: data.get("new_password") };
+      const response = await fetch("/api/users/me/password", {
+        method: "PUT",
+        headers: { Authorization: `Bearer ${oneTimeToken}`, "Content-Type": "application/json" },
+        body: JSON.stringify(change),
+      });
+      if (!response.ok) {
+        const body = await response.json().catch(() => ({}));
+        error.textContent = Array.isArray(body.detail) ? body.detail.map(fieldMessage).join("; ") : String(body.detail || response.status);
+        return;
+      }
+      try {
+        const body = await fetchToken({ username, password: change.new_password });
+        sessionStorage.setItem(TOKEN_KEY, body.access_token);
+        box.hidden = true;
+        resolve();
+      } catch (e) {
+        error.textContent = e.message;
+      }
+    };
+  });
+}
+
+/** Show the login form in `box` until a login succeeds (and a one-time password is replaced); resolves then. */
 export function login(box) {
-  if (!box.querySelector("form")) box.innerHTML = LOGIN_FORM;
+  if (!box.querySelector("#username")) box.innerHTML = LOGIN_FORM; // (not the change-password form)
   box.hidden = false;
   const form = box.querySelector("form");
   const error = box.querySelector(".error");
@@ -96,9 +155,12 @@ export function login(box) {
       error.textContent = "";
       const data = new FormData(form);
       try {
-        const response = await fetch("/api/auth/token", { method: "POST", body: new URLSearchParams(data) });
-        const body = await response.json();
-        if (!response.ok) throw new Error(typeof body.detail === "string" ? body.detail : "login failed");
+        const body = await fetchToken(data);
+        if (body.must_change_password) {
+          await changeOneTimePassword(box, data.get("username"), data.get("password"), body.access_token);
+          resolve();
+          return;
+        }
         sessionStorage.setItem(TOKEN_KEY, body.access_token);
         box.hidden = true;
         resolve();

@@ -29,6 +29,10 @@ MapId = Annotated[int, ID_TEXT, Path(ge=1, le=MAX_ID, description="strain-map se
 
 _bearer = OAuth2PasswordBearer(tokenUrl="/api/auth/token", auto_error=False)
 TOKEN_REQUIRED = "a bearer token is required: log in at POST /api/auth/token"
+PASSWORD_CHANGE_REQUIRED = (
+    "this account still has the one-time password the server made: change it first at PUT /api/users/me/password"
+    " (the dashboard asks for a new one when you log in)"
+)
 
 
 def get_context(request: Request) -> AppContext:
@@ -47,8 +51,12 @@ def get_db(context: ContextDep) -> Iterator[Session]:
 DbDep = Annotated[Session, Depends(get_db)]
 
 
-def user_from_token(context: AppContext, db: Session, token: str | None) -> User:
-    """The active user a bearer token names; NotAuthenticated otherwise (also used by WebSocket routes)."""
+def user_from_token(
+    context: AppContext, db: Session, token: str | None, password_change_pending_ok: bool = False
+) -> User:
+    """The active user a bearer token names; NotAuthenticated otherwise (also used by WebSocket routes).
+    Forbidden for an account that must still change the password the server made, unless
+    `password_change_pending_ok` (PUT /api/users/me/password only)."""
     if not token:
         raise NotAuthenticated(TOKEN_REQUIRED)
     claims = decode_token(token, context.secret)
@@ -61,6 +69,8 @@ def user_from_token(context: AppContext, db: Session, token: str | None) -> User
         raise NotAuthenticated("the token's account no longer exists")
     if claims.get("pwd") != password_stamp(user.password_hash):
         raise NotAuthenticated("the password changed since this token was issued; log in again")
+    if user.must_change_password and not password_change_pending_ok:
+        raise Forbidden(PASSWORD_CHANGE_REQUIRED)
     return user
 
 

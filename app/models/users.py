@@ -6,8 +6,9 @@ from __future__ import annotations
 from datetime import datetime
 from typing import Self
 
-from pydantic import BaseModel, ConfigDict, Field, model_validator
+from pydantic import BaseModel, ConfigDict, Field, ValidationInfo, field_validator, model_validator
 
+from app.core.passwords import MIN_CHARS, password_problem
 from app.models.common import Role
 from app.models.ids import StrictId
 
@@ -24,6 +25,11 @@ class Token(BaseModel):
     token_type: str = "bearer"
     expires_at: datetime = Field(description="UTC")
     role: Role
+    must_change_password: bool = Field(
+        default=False,
+        description="the account still has the password the server made: every route but PUT /api/users/me/password"
+        " answers 403 until it is changed",
+    )
 
 
 class UserBase(BaseModel):
@@ -41,7 +47,18 @@ class UserBase(BaseModel):
 
 
 class UserCreate(UserBase):
-    password: str = Field(min_length=8, max_length=1024, description="at least 8 characters")
+    password: str = Field(
+        min_length=MIN_CHARS, max_length=1024,
+        description=f"at least {MIN_CHARS} characters, not a common or easily guessed one (app/core/passwords.py)",
+    )  # fmt: skip
+
+    @field_validator("password")
+    @classmethod
+    def _strong(cls, password: str, info: ValidationInfo) -> str:
+        problem = password_problem(password, str(info.data.get("username", "")))
+        if problem:
+            raise ValueError(problem)
+        return password
 
 
 class UserPublic(UserBase):

@@ -9,7 +9,7 @@ from __future__ import annotations
 from datetime import UTC, datetime
 from typing import Any
 
-from sqlalchemy import JSON, Boolean, DateTime, Float, ForeignKey, Integer, String, Text, TypeDecorator
+from sqlalchemy import JSON, Boolean, DateTime, Float, ForeignKey, Integer, String, Text, TypeDecorator, false
 from sqlalchemy.engine import Dialect
 from sqlalchemy.orm import DeclarativeBase, Mapped, mapped_column
 
@@ -50,6 +50,8 @@ class User(Base):
     role: Mapped[str] = mapped_column(String(16))  # clinician | patient | service
     patient_id: Mapped[int | None] = mapped_column(ForeignKey("patients.id"))  # the patient of a patient account
     active: Mapped[bool] = mapped_column(Boolean, default=True)
+    # the server made this password (the first start's one-time password): every route but changing it is 403
+    must_change_password: Mapped[bool] = mapped_column(Boolean, default=False, server_default=false())
     created_at: Mapped[datetime] = mapped_column(UTCDateTime, default=utc_now)
 
 

@@ -21,13 +21,18 @@ def to_public(user: User) -> UserPublic:
     )  # fmt: skip
 
 
-def create_user(db: Session, data: UserCreate) -> User:
+def create_user(db: Session, data: UserCreate, must_change_password: bool = False) -> User:
+    """A new account; `must_change_password`: its password was made by the server (the first start's)."""
     if db.scalar(select(User).where(User.username == data.username)) is not None:
         raise Conflict(f"username {data.username!r} is taken", field="username")
     if data.patient_id is not None and db.get(Patient, data.patient_id) is None:
         raise InvalidInput(f"patient_id: no patient {data.patient_id}", field="body.patient_id")
     user = User(
-        username=data.username, password_hash=hash_password(data.password), role=data.role, patient_id=data.patient_id
+        username=data.username,
+        password_hash=hash_password(data.password),
+        role=data.role,
+        patient_id=data.patient_id,
+        must_change_password=must_change_password,
     )
     db.add(user)
     db.commit()

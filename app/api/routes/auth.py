@@ -58,4 +58,7 @@ async def login(request: Request, context: ContextDep, db: DbDep) -> Token:
         raise NotAuthenticated("wrong username or password")
     stamp = password_stamp(user.password_hash)
     token, expires = create_token(user.id, user.role, stamp, context.secret, context.settings.token_minutes)
-    return Token(access_token=token, expires_at=expires, role=user.role)  # type: ignore[arg-type]
+    return Token(
+        access_token=token, expires_at=expires, role=user.role,  # type: ignore[arg-type]
+        must_change_password=user.must_change_password,
+    )  # fmt: skip

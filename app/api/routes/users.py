@@ -2,14 +2,21 @@
 
 from __future__ import annotations
 
-from fastapi import APIRouter, status
+import contextlib
+from typing import Annotated
+
+from fastapi import APIRouter, Depends, status
+from fastapi.security import OAuth2PasswordBearer
 from pydantic import BaseModel, ConfigDict, Field
 
-from app.api.deps import ClinicianUser, CurrentUser, DbDep
-from app.core.errors import NotAuthenticated
+from app.api.deps import ClinicianUser, ContextDep, CurrentUser, DbDep, user_from_token
+from app.core.errors import InvalidInput, NotAuthenticated
+from app.core.passwords import MIN_CHARS, password_problem
 from app.core.security import hash_password, verify_password
 from app.models.users import UserCreate, UserPublic
 from app.store import users
+from app.store.bootstrap import INITIAL_PASSWORD_FILE
+from app.store.tables import User
 
 router = APIRouter(prefix="/api/users", tags=["users"])
 
@@ -18,7 +25,21 @@ class PasswordChange(BaseModel):
     model_config = ConfigDict(extra="forbid")
 
     current_password: str = Field(min_length=1, max_length=1024)
-    new_password: str = Field(min_length=8, max_length=1024, description="at least 8 characters")
+    new_password: str = Field(
+        min_length=MIN_CHARS, max_length=1024,
+        description=f"at least {MIN_CHARS} characters, not a common or easily guessed one",
+    )  # fmt: skip
+
+
+_token = OAuth2PasswordBearer(tokenUrl="/api/auth/token", auto_error=False)
+
+
+def _user_changing_password(context: ContextDep, db: DbDep, token: Annotated[str | None, Depends(_token)]) -> User:
+    """The token's user, also while they must still change the password the server made (nowhere else)."""
+    return user_from_token(context, db, token, password_change_pending_ok=True)
+
+
+UserChangingPassword = Annotated[User, Depends(_user_changing_password)]
 
 
 @router.get("/me", response_model=UserPublic)
@@ -27,11 +48,21 @@ def read_me(user: CurrentUser) -> UserPublic:
 
 
 @router.put("/me/password", status_code=status.HTTP_204_NO_CONTENT)
-def change_password(data: PasswordChange, user: CurrentUser, db: DbDep) -> None:
-    """Change your own password (replace the one-time password of the first start)."""
+def change_password(data: PasswordChange, user: UserChangingPassword, context: ContextDep, db: DbDep) -> None:
+    """Change your own password (the only route open to an account that must still replace the one-time password
+    of the first start). Tokens issued before stop working: log in again with the new password."""
     if not verify_password(data.current_password, user.password_hash):
         raise NotAuthenticated("the current password is wrong")
+    problem = password_problem(data.new_password, user.username)
+    if problem is None and data.new_password == data.current_password:
+        problem = "the new password must differ from the current one"
+    if problem:
+        raise InvalidInput(f"new_password: {problem}", field="body.new_password")
     user.password_hash = hash_password(data.new_password)
+    if user.must_change_password:
+        user.must_change_password = False
+        with contextlib.suppress(FileNotFoundError):  # the one-time password is no longer worth keeping
+            (context.settings.data_dir / INITIAL_PASSWORD_FILE).unlink()
     db.commit()
 
 
