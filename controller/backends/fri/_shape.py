@@ -84,7 +84,6 @@ class Shape:
         self._roles = [role for role in VECTOR_ROLES if any(r == role for _, r in doubles)]
         picks = [i for role in self._roles for i, (_, r) in enumerate(doubles) if r == role]
         self._vector_values = itemgetter(*picks)
-        self._extra = [i for i, (_, r) in enumerate(doubles) if r is None]
         self._varints = [varints.get(name) for name in _VARINTS]  # (start, end) of each, None if not sent
 
     def read(self, buf: bytes) -> Values | None:
@@ -110,11 +109,11 @@ class Shape:
         if nanosec is not None and nanosec >= 1_000_000_000:
             raise FriDecodeError(f"monitorData.timestamp.nanosec = {nanosec}, expected below 1e9")
         t = self._struct.unpack_from(buf)
-        arr = np.array(self._vector_values(t)).reshape(len(self._roles), 7)
-        if not np.isfinite(arr).all() or not all(math.isfinite(t[i]) for i in self._extra):
+        if not math.isfinite(sum(t)) and not all(map(math.isfinite, t)):  # the sum alone can overflow
             raise FriDecodeError("a joint value is not finite")
+        arr = np.array(self._vector_values(t)).reshape(len(self._roles), 7)
         arr.flags.writeable = False
-        return Values(seq, reflected, sec, nanosec, dict(zip(self._roles, arr, strict=True)))
+        return Values(seq, reflected, sec, nanosec, {role: arr[i] for i, role in enumerate(self._roles)})
 
 
 def learn(buf: bytes) -> Shape | None:

@@ -30,6 +30,7 @@ import math
 import struct
 from dataclasses import dataclass
 from enum import IntEnum
+from itertools import chain
 from typing import TypeVar
 
 import numpy as np
@@ -485,6 +486,7 @@ def _joint_field(number: int, values: object, name: str, packed: bool) -> bytes:
     return w.write_len(number, w.write_doubles(_values(values, FRI_JOINTS, name), packed))
 
 
+_NINES = (9,) * FRI_JOINTS
 _ID_FIELDS = {i: w.write_varint_field(1, i) for i in (MONITOR_MESSAGE_ID, COMMAND_MESSAGE_ID)}
 
 
@@ -505,14 +507,29 @@ def _finish(out: bytes) -> bytes:
     return out
 
 
+# commandData with jointPosition and jointTorque, unpacked: key 0x12, length 130 (varint 0x82 0x01), then per
+# field its key and length 63 and 7 x (key 0x09, double)
+_TORQUE_COMMAND = struct.Struct("<BBB" + ("BB" + "Bd" * 7) * 2)
+_TORQUE_HEAD = ((0x12, 0x82, 0x01, 0x0A, 63), (0x1A, 63))
+
+
 def encode_command(msg: CommandMessage, *, packed: bool = False) -> bytes:
     """CommandMessage -> FRICommandMessage bytes (joint values unpacked, wrench packed; packed=True: all packed)."""
+    head = _header_bytes(COMMAND_MESSAGE_ID, msg.sequence_counter, msg.reflected_sequence_counter)
+    if msg.joint_torque_nm is not None and msg.wrench is None and not packed:  # torque mode: one struct
+        q = _values(msg.joint_position_rad, FRI_JOINTS, "joint_position_rad")
+        tau = _values(msg.joint_torque_nm, FRI_JOINTS, "joint_torque_nm")
+        return head + _TORQUE_COMMAND.pack(
+            *_TORQUE_HEAD[0],
+            *chain.from_iterable(zip(_NINES, q, strict=True)),
+            *_TORQUE_HEAD[1],
+            *chain.from_iterable(zip(_NINES, tau, strict=True)),
+        )
     data = _joint_field(1, msg.joint_position_rad, "joint_position_rad", packed)
     if msg.wrench is not None:
         data += w.write_len(2, w.write_doubles(_values(msg.wrench, WRENCH_VALUES, "wrench"), True))
     if msg.joint_torque_nm is not None:
         data += _joint_field(3, msg.joint_torque_nm, "joint_torque_nm", packed)
-    head = _header_bytes(COMMAND_MESSAGE_ID, msg.sequence_counter, msg.reflected_sequence_counter)
     return _finish(head + w.write_len(2, data))
 
 
