@@ -53,3 +53,15 @@ def test_the_patient_view_is_accessible(page: Page, server: ServerProcess, api: 
     finally:
         api.post(f"/api/sessions/{sid}/stop")
         wait_status(api, sid, ENDED)
+
+
+def test_buttons_of_table_rows_have_names_of_their_own(page: Page, server: ServerProcess) -> None:
+    page.page.goto(f"{server.url}/?patient=1")
+    page.login("clinician", ADMIN_PASSWORD)
+    page.page.wait_for_selector("#patient-title:text('Demo Patient')")
+    page.page.wait_for_selector("#maps tbody tr")
+    names = page.page.eval_on_selector_all(
+        "table button", "bs => bs.map(b => b.getAttribute('aria-label') || b.textContent)"
+    )
+    assert names and len(names) == len(set(names)), names
+    assert any(n.startswith("Open patient 1") for n in names)

@@ -35,6 +35,14 @@ function button(text, action, errorBox = null) {
   return b;
 }
 
+/** Give `node` (a button) or every button in it an accessible name of its own: "Delete" -> "Delete session 3",
+ * so that a screen reader's list of buttons tells the rows apart. The visible text is unchanged. */
+function named(node, what) {
+  const buttons = node instanceof HTMLButtonElement ? [node] : [...node.querySelectorAll("button")];
+  buttons.forEach((b) => b.setAttribute("aria-label", `${b.textContent} ${what}`));
+  return node;
+}
+
 async function run(control, action, errorBox = null) {
   const box = errorBox || $("#error");
   control.disabled = true;
@@ -77,7 +85,8 @@ async function refreshPatients() {
   patients = await api("/api/patients");
   $("#patients tbody").replaceChildren(
     ...patients.map((p) =>
-      row([String(p.id), p.name, p.affected_side, thresholdText(p.threshold), button("Open", () => openPatient(p.id))]),
+      row([String(p.id), p.name, p.affected_side, thresholdText(p.threshold),
+        named(button("Open", () => openPatient(p.id)), `patient ${p.id}, ${p.name}`)]),
     ),
   );
 }
@@ -304,6 +313,7 @@ async function refreshMaps() {
           await mapsChanged();
         }),
       );
+      named(actions, `strain maps ${m.id}`);
       return row([String(m.id), m.label, m.levels.map((l) => l.activation).join(", "),
         `AR ${axisText(m.grid.ar)}, PE ${axisText(m.grid.pe)}, SE ${axisText(m.grid.se)}`,
         String(m.levels.map((l) => l.invalid_poses).reduce((a, b) => Math.max(a, b), 0)),
@@ -531,6 +541,7 @@ async function refreshSessions() {
       if (s.status !== "created") {
         actions.append(button("Download log", () => download(s.id)), button("Summary", () => showSummary(s.id)));
       }
+      named(actions, `session ${s.id}`);
       const tr = row([String(s.id), s.status + (s.reason ? `: ${s.reason}` : ""), s.mode, thresholdText(s.threshold),
         s.created_at.replace("T", " ").slice(0, 19), actions]);
       tr.dataset.session = String(s.id);
