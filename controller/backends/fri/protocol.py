@@ -14,14 +14,14 @@ wrench values) and write joint values unpacked and the wrench packed, as KUKA's 
 all packed).
 
 Why hand-written and not the `protobuf` package: measured side by side (`python -m bench.fri`, same process,
-2-core development machine shared with other work, load average ~5, 2026-12-14; docs/performance.md), decoding
-a monitoring message and encoding its torque answer took 22 us median (decode 14 us; 44 us when every
-datagram goes through the general decoder) against 48 us (decode 41 us) with protobuf 7.37 (upb) building the
-same validated dataclasses: its C parser takes under 2 us, but reading the fields back into Python and numpy
-costs the rest. The decoder learns a robot's layout (_shape: the same fields every cycle, new values) and then
-reads only the values; the general decoder handles every other datagram, with the same result. No generated
-code or descriptor pool to ship; bench/fri_protobuf.py keeps the protobuf codec, for the benchmark and as an
-independent check in the tests.
+2-core development machine shared with other work, load average 13-16, 2026-12-14; docs/performance.md),
+decoding a monitoring message and encoding its torque answer took 17.6-17.9 us median (decode 11.7 us; 39-42
+us when every datagram goes through the general decoder) against 48-63 us (decode 40-61 us) with protobuf 7.37
+(upb) building the same validated dataclasses: its C parser takes under 2 us, but reading the fields back into
+Python and numpy costs the rest. The decoder learns a robot's layout (_shape: the same fields every cycle, new
+values) and then reads only the values; the general decoder handles every other datagram, with the same
+result. No generated code or descriptor pool to ship; bench/fri_protobuf.py keeps the protobuf codec, for
+the benchmark and as an independent check in the tests.
 """
 
 from __future__ import annotations
