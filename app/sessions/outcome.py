@@ -2,7 +2,7 @@
 end), the outcome JSON it prints on stdout (DATA/sessions/<id>.out), its stderr (<id>.err), and the log's end.
 
     exit 0 -> finished    (the outcome's reason: "duration", "operator stop")
-    exit 3 -> safe_state  (the outcome's reason: the safe-state entry)
+    exit 3 -> safe_state  (the outcome's reason: the safe-state entry; without an outcome, the log's first entry)
     exit 2 -> failed      (bad input: the stderr's last line)
     killed -> failed      ("killed by signal SIGKILL")
     unknown (the server restarted meanwhile): the outcome JSON if printed, else the log's events
@@ -81,6 +81,11 @@ def decide(exit_code: int | None, out_path: Path, err_path: Path, summary: dict[
         return Ended("failed", f"the control process was killed by signal {name}")
     if outcome is not None and exit_code in (None, 0, 3):
         return Ended("safe_state" if outcome["safe_state"] else "finished", str(outcome["reason"]))
+    if exit_code == 3:  # the safe state, and its outcome could not be printed (stdout's disk full): the log says why
+        entries = summary["safe_state_entries"] if summary is not None else []
+        last = (_tail(err_path).splitlines() or ["its outcome could not be written"])[-1]
+        reason = str(entries[0]) if entries else f"the control process ended in the safe state: {last}"
+        return Ended("safe_state", reason)
     if exit_code is not None:
         last = (_tail(err_path).splitlines() or ["no output"])[-1]
         return Ended("failed", f"the control process exited with status {exit_code}: {last}")

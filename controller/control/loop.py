@@ -226,7 +226,7 @@ def run_loop(
             if stop_flag is not None and stop_flag.is_set():
                 enter_hold("terminated (signal)", False, q)
             if not log.healthy:
-                enter_hold("session log failed", True, q)
+                enter_hold(f"session log failed: {log.failure}", True, q)
             log.kick()
             try:
                 backend.step()

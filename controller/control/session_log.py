@@ -106,11 +106,15 @@ class SessionLog:
         os.set_blocking(self._fd, False)
         self._pending = bytearray()
         self._error: str | None = None
+        self._writer_said = False  # the error came from the writer (alive, writing events only)
+        self._reported = False  # `failure` told the loop
         self.dropped = 0  # frames not logged because the writer had failed
 
     def _send(self, frame: list) -> None:
-        if self._error is not None:
-            self.dropped += 1  # never raise into the control loop: it sees `healthy` go False and stops safely
+        if self._error is not None and not (self._writer_said and frame[0] == "w" and frame[1] == "/events"):
+            # never raise into the control loop: it sees `healthy` go False and stops safely; a writer that said
+            # why (the disk almost full) still takes the session's events (the safe state, the stop)
+            self.dropped += 1
             return
         data = _PACK.encode(frame)
         self._pending += len(data).to_bytes(4, "little")
@@ -124,7 +128,8 @@ class SessionLog:
             except BlockingIOError:
                 break
             except OSError as exc:  # the writer is gone
-                self._error = f"the log writer is gone ({exc.strerror})"
+                self._error = self._error or f"the log writer is gone ({exc.strerror})"
+                self._writer_said = False
                 return
             del self._pending[:n]
         if len(self._pending) > _MAX_PENDING_BYTES:
@@ -156,6 +161,7 @@ class SessionLog:
         try:
             if self._error is None and self._status.poll():
                 self._error = str(self._status.recv())
+                self._writer_said = True
         except (OSError, EOFError):
             pass  # the writer is gone: is_alive says so
 
@@ -168,8 +174,10 @@ class SessionLog:
 
     @property
     def failure(self) -> str:
-        """Why the log is not healthy ("" while it is)."""
+        """Why the log is not healthy ("" while it is). Once asked, close() does not raise it again when the log
+        was closed complete (the session already ended on it)."""
         self._poll_status()
+        self._reported = self._error is not None
         if self._error is None and not self._process.is_alive():
             return f"the log writer ended (status {self._process.exitcode})"
         return self._error or ""
@@ -179,7 +187,7 @@ class SessionLog:
         if self._conn.closed:
             return
         try:
-            if self._error is None and self._pending:
+            if self._pending and (self._error is None or self._writer_said):
                 os.set_blocking(self._fd, True)
                 with contextlib.suppress(OSError):
                     os.write(self._fd, self._pending)
@@ -193,7 +201,7 @@ class SessionLog:
             raise SessionLogError(f"the session log {self.path} failed: {self._error} (cut back to its last chunk)")
         if self._process.exitcode != 0:
             raise SessionLogError(f"the log writer for {self.path} ended with status {self._process.exitcode}")
-        if self._error is not None:
+        if self._error is not None and not self._reported:
             raise SessionLogError(f"the session log {self.path} failed: {self._error}")
 
     def __enter__(self) -> SessionLog:

@@ -1,0 +1,243 @@
+"""The session log as researchers open it: the 3D scene decoded with the schemas' own decoders (mcap's reader with
+mcap-protobuf-support, and foxglove-schemas-protobuf's classes), frames chained to the root and agreeing with the
+robot's kinematics, colours in range, poses finite; the reader API (controller.logs) on a new log and on a log of
+the format before issue 14 (tests/data); CSV export; repair of a log cut short."""
+
+from __future__ import annotations
+
+import csv
+import json
+import shutil
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pytest
+from mcap.reader import make_reader
+from mcap_protobuf.decoder import DecoderFactory
+
+from app.cli import main as cli
+from controller.control.log_reader import read_log, summarize
+from controller.logs import LogReadError, open_log, repair_log
+
+OLD_LOG = Path(__file__).parent / "data" / "session_log_json_v0.mcap"  # JSON topics only, 0.2 s at 200 Hz
+
+
+@pytest.fixture(scope="module")
+def new_log(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """A 4 s exp3 session of the simulated patient at 500 Hz (it enters a zone at 1.5 s), as fast as it runs."""
+    from app.cli import build_parser
+    from app.cli.session import config_from_args
+    from controller.control.session import run_session
+
+    path = tmp_path_factory.mktemp("logs") / "session.mcap"
+    args = build_parser().parse_args(["session", "run", "--profile", "demo", "--scenario", "exp3", "--duration", "4",
+                                      "--rate", "500", "--fast", "--log", str(path)])  # fmt: skip
+    outcome = run_session(config_from_args(args))
+    assert outcome.reason == "duration", outcome
+    return path
+
+
+def decoded(path: Path, topic: str) -> list[tuple[int, Any]]:
+    with open(path, "rb") as f:
+        reader = make_reader(f, decoder_factories=[DecoderFactory()])
+        return [(m.log_time, proto) for _, _, m, proto in reader.iter_decoded_messages(topics=[topic])]
+
+
+def _quat_to_R(q: Any) -> np.ndarray:
+    x, y, z, w = q.x, q.y, q.z, q.w
+    return np.array([
+        [1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
+        [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
+        [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)],
+    ])  # fmt: skip
+
+
+def _in_root(transforms: dict[str, Any], frame: str) -> tuple[np.ndarray, np.ndarray]:
+    """(R_base_frame, p_base_frame) by walking the chain up to the root."""
+    R, p = np.eye(3), np.zeros(3)
+    seen = set()
+    while frame != "base":
+        assert frame not in seen, f"a cycle at {frame}"
+        seen.add(frame)
+        tf = transforms[frame]
+        R_parent = _quat_to_R(tf.rotation)
+        p_parent = np.array([tf.translation.x, tf.translation.y, tf.translation.z])
+        R, p = R_parent @ R, R_parent @ p + p_parent
+        frame = tf.parent_frame_id
+    return R, p
+
+
+def test_the_scene_topics_carry_foxglove_schemas(new_log: Path) -> None:
+    with open(new_log, "rb") as f:
+        summary = make_reader(f).get_summary()
+    assert summary is not None
+    schemas = {c.topic: summary.schemas[c.schema_id] for c in summary.channels.values()}
+    expected = {"/tf": "foxglove.FrameTransforms", "/arm/actual": "foxglove.PoseInFrame",
+                "/arm/reference": "foxglove.PoseInFrame", "/scene/arm": "foxglove.SceneUpdate",
+                "/scene/strain_sphere": "foxglove.SceneUpdate", "/scene/robot": "foxglove.SceneUpdate"}  # fmt: skip
+    for topic, name in expected.items():
+        assert schemas[topic].name == name and schemas[topic].encoding == "protobuf", topic
+    assert schemas["/joint_state"].encoding == "jsonschema"  # the project's own topics keep their schemas
+    with open(new_log, "rb") as f:
+        attachments = {a.name: a for a in make_reader(f).iter_attachments()}
+    assert b"<robot" in attachments["iiwa7_brace.urdf"].data and b'link name="arm"' in attachments[
+        "iiwa7_brace.urdf"
+    ].data.replace(b"'", b'"')
+
+
+def test_every_frame_chains_to_the_root_and_the_arm_frame_is_the_logged_pose(new_log: Path) -> None:
+    from foxglove_schemas_protobuf.FrameTransforms_pb2 import FrameTransforms
+
+    frames = decoded(new_log, "/tf")
+    poses = dict(decoded(new_log, "/arm/actual"))
+    assert len(frames) >= 4.0 * 50 - 2  # 50 Hz
+    for t_ns, message in frames:
+        by_child = {tf.child_frame_id: tf for tf in message.transforms}
+        assert len(by_child) == len(message.transforms), "a frame with two parents"
+        for tf in message.transforms:
+            values = [tf.translation.x, tf.translation.y, tf.translation.z, tf.rotation.x, tf.rotation.y,
+                      tf.rotation.z, tf.rotation.w]  # fmt: skip
+            assert np.all(np.isfinite(values))
+            assert abs(np.linalg.norm(values[3:]) - 1.0) < 1e-6
+            _in_root(by_child, tf.child_frame_id)  # reaches "base", no cycle
+        assert {"link_1", "link_7", "flange", "brace", "arm", "shoulder", "arm_reference"} <= by_child.keys()
+        R, p = _in_root(by_child, "arm")
+        pose = poses[t_ns].pose  # the same tick's foxglove.PoseInFrame
+        assert np.allclose(p, [pose.position.x, pose.position.y, pose.position.z], atol=2e-6)
+        assert np.allclose(R, _quat_to_R(pose.orientation), atol=2e-6)
+    # the package's own class decodes the raw bytes the same way
+    with open(new_log, "rb") as f:
+        _, _, raw = next(make_reader(f).iter_messages(topics=["/tf"]))
+    assert len(FrameTransforms.FromString(raw.data).transforms) == len(frames[0][1].transforms)
+
+
+def test_the_arm_poses_follow_the_robot_kinematics(new_log: Path) -> None:
+    from controller.robot.model import RobotModel
+
+    robot = RobotModel()
+    joints = {t: m for t, m in open_log(new_log).dicts("/joint_state")}
+    poses = decoded(new_log, "/arm/actual")
+    for t_ns, message in poses[::10]:
+        assert message.frame_id == "base"
+        R, p = robot.arm_pose(joints[t_ns]["q"])  # q logged to 1e-6 rad
+        position = [message.pose.position.x, message.pose.position.y, message.pose.position.z]
+        assert np.allclose(position, p, atol=1e-5)
+        assert np.allclose(_quat_to_R(message.pose.orientation), R, atol=1e-5)
+
+
+def test_scene_colours_are_in_range_and_the_sphere_is_a_mesh_of_the_grid(new_log: Path) -> None:
+    sphere = decoded(new_log, "/scene/strain_sphere")
+    assert len(sphere) >= 1
+    unsafe_seen = False
+    for _, update in sphere:
+        (entity,) = update.entities
+        mesh = entity.triangles[0]
+        n = len(mesh.points)
+        assert n == 45 * 36 and len(mesh.colors) == n  # the demo maps' PE x SE grid
+        assert max(mesh.indices) < n and len(mesh.indices) % 3 == 0
+        rgba = np.array([[c.r, c.g, c.b, c.a] for c in mesh.colors])
+        assert np.all((rgba >= 0.0) & (rgba <= 1.0))
+        assert np.all(np.isfinite([[p.x, p.y, p.z] for p in mesh.points]))
+        unsafe_seen |= len(entity.lines) > 0  # a zone's outline
+    assert unsafe_seen, "the zones of exp3's maps are drawn on the sphere"
+    for topic in ("/scene/arm", "/scene/robot"):
+        for _, update in decoded(new_log, topic):
+            for entity in update.entities:
+                colours = [p.color for p in (*entity.lines, *entity.spheres, *entity.cylinders)]
+                assert colours and all(0.0 <= v <= 1.0 for c in colours for v in (c.r, c.g, c.b, c.a))
+    (robot,) = [u for _, u in decoded(new_log, "/scene/robot")]
+    assert {e.frame_id for e in robot.entities} == {f"link_{i}" for i in range(1, 8)}
+    assert all(e.frame_locked for e in robot.entities)
+
+
+def test_the_json_topics_keep_their_stated_precision(new_log: Path) -> None:
+    from controller.control.log_precision import DECIMALS
+
+    table = open_log(new_log).table("/joint_state")
+    for name in ("q", "dq", "tau_cmd", "tau_measured"):
+        scale = 10.0 ** DECIMALS["/joint_state"][name]
+        assert np.allclose(table[name] * scale, np.round(table[name] * scale), atol=1e-6), name
+    assert np.all(np.isfinite(table["q"]))
+
+
+def test_the_reader_gives_topics_as_arrays_and_frames_and_the_config_and_zones(new_log: Path) -> None:
+    log = open_log(new_log)
+    assert log.complete
+    topics = log.topics
+    assert topics["/joint_state"].encoding == "json" and topics["/tf"].schema == "foxglove.FrameTransforms"
+    strain = log.table("/strain")
+    n = topics["/strain"].messages
+    assert strain["t_s"].shape == (n,) and strain["tendons"].shape == (n, 4)
+    assert 0.0 <= strain["t_s"][0] < strain["t_s"][-1] <= 4.1
+    assert np.allclose(strain["combined"], strain["tendons"].max(axis=1), atol=1e-4)
+    safety = log.table("/safety")
+    assert safety["unsafe"].dtype == bool and safety["unsafe"].any()
+    assert safety["maps[0].index"].dtype.kind == "i"
+    arm = log.table("/arm/actual")  # foxglove.PoseInFrame read as the older logs' JSON Pose
+    assert arm["position"].shape[1] == 3 and arm["orientation"].shape[1] == 4
+    pd = pytest.importorskip("pandas")
+    df = log.dataframe("/joint_state")
+    assert isinstance(df, pd.DataFrame) and list(df.columns[:3]) == ["t_s", "q_0", "q_1"] and len(df) > 1900
+    assert log.config["threshold"] == 2.4 and log.session["profile"] == "demo"
+    (zones,) = log.zones
+    assert zones.version == 1 and zones.t_s == 0.0 and zones.zones.count > 0
+    with pytest.raises(LogReadError, match="no topic '/nope'"):
+        log.table("/nope")
+
+
+def test_a_log_of_the_format_before_the_scene_still_reads(tmp_path: Path) -> None:
+    log = open_log(OLD_LOG)
+    assert log.topics["/arm/actual"].encoding == "json" and "/tf" not in log.topics
+    assert log.table("/arm/actual")["position"].shape == (40, 3)
+    assert log.table("/joint_state")["q"].shape == (241, 7)
+    assert log.zones[0].zones.count > 0 and log.config["rate_hz"] == 200.0
+    s = summarize(read_log(OLD_LOG))
+    assert s["complete"] and s["ticks"] == 40 and s["stop_reason"] == "duration"
+    assert cli(["log", "summary", str(OLD_LOG)]) == 0
+    assert cli(["log", "export", str(OLD_LOG), "--csv", str(tmp_path / "csv")]) == 0
+    assert (tmp_path / "csv" / "arm_actual.csv").is_file()
+
+
+def test_export_writes_one_csv_per_topic_with_every_message(new_log: Path, tmp_path: Path) -> None:
+    out = tmp_path / "csv"
+    assert cli(["log", "export", str(new_log), "--csv", str(out)]) == 0
+    log = open_log(new_log)
+    with open(out / "joint_state.csv", newline="") as f:
+        rows = list(csv.reader(f))
+    header, body = rows[0], rows[1:]
+    assert header[:3] == ["t_s", "q_0", "q_1"] and len(body) == log.topics["/joint_state"].messages
+    q = log.table("/joint_state")["q"]
+    assert np.array_equal(np.array([[float(v) for v in r[1:8]] for r in body]), q)  # numbers written in full
+    assert (out / "tf.csv").is_file() and not (out / "scene_strain_sphere.csv").exists()
+    session = json.loads((out / "session.json").read_text())
+    assert session["metadata"]["profile"] == "demo" and session["config"]["rate_hz"] == 500.0
+    assert (out / "zones-v1.json").is_file()
+
+
+def test_repair_writes_a_complete_copy_of_a_log_cut_mid_chunk(new_log: Path, tmp_path: Path) -> None:
+    cut = tmp_path / "cut.mcap"
+    shutil.copy(new_log, cut)
+    with open(cut, "r+b") as f:
+        f.truncate(int(new_log.stat().st_size * 0.6))  # inside a chunk, no summary, no footer
+    with pytest.raises(Exception):  # noqa: B017 (whatever make_reader raises for a file without its footer)
+        with open(cut, "rb") as f:
+            list(make_reader(f).iter_messages())
+    kept = open_log(cut)
+    assert not kept.complete
+    n = sum(info.messages for info in kept.topics.values())
+    repaired = tmp_path / "repaired.mcap"
+    assert cli(["log", "repair", str(cut), "--out", str(repaired)]) == 0
+    with open(repaired, "rb") as f:
+        reader = make_reader(f)
+        summary = reader.get_summary()
+        assert summary is not None and summary.statistics is not None
+        assert summary.statistics.message_count == n
+        assert {a.name for a in reader.iter_attachments()} >= {"config.json", "zones-v1.json"}
+    assert open_log(repaired).complete
+    assert cli(["log", "repair", str(cut), "--out", str(repaired)]) == 2  # never overwritten
+    junk = tmp_path / "junk.mcap"
+    junk.write_bytes(b"not a log at all")
+    with pytest.raises(LogReadError):
+        repair_log(junk, tmp_path / "x.mcap")
+    assert not (tmp_path / "x.mcap").exists()  # nothing left behind
