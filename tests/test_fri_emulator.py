@@ -198,13 +198,12 @@ def session(
     run = ClientRun(client=client)
     thread.start()
     try:
-        while thread.is_alive():
+        while True:  # until the emulator has ended and its last datagrams are read
             try:
                 msg = client.receive()
             except FriFault as exc:
-                if exc.reason == "timeout" and not thread.is_alive():
-                    break
-                run.fault = exc
+                if exc.reason != "timeout" or thread.is_alive():
+                    run.fault = exc
                 break
             run.messages.append(msg)
             sent = client.answer(joint_torque_nm=tau)
