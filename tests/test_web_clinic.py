@@ -273,3 +273,26 @@ def contrast(a: str, b: str) -> float:
 
     hi, lo = sorted((luminance(a), luminance(b)), reverse=True)
     return (hi + 0.05) / (lo + 0.05)
+
+
+def test_the_patients_page_shows_progress_and_exports_csv(
+    page: Page, server: ServerProcess, patient_with_maps: tuple[dict[str, Any], dict[str, Any]], api: httpx.Client
+) -> None:
+    patient, _maps = patient_with_maps
+    pid = int(patient["id"])
+    assert api.put(f"/api/patients/{pid}/threshold", json={"overall_percent": 2.4}).status_code == 200
+    open_dashboard(page, server, pid)
+    page.page.wait_for_selector("#progress-text:has-text('No ended session yet')")
+    assert page.page.locator("#progress-image").is_hidden() and page.page.locator("#progress-csv").is_hidden()
+    sid = api.post("/api/sessions", json=BUSY | {"patient_id": pid, "duration_s": 2.0}).json()["id"]
+    assert api.post(f"/api/sessions/{sid}/start").status_code == 200
+    wait_status(api, sid, ENDED, timeout_s=90)
+    page.page.reload()
+    page.page.wait_for_selector(f"#patient-title:text('(patient {pid})')")
+    page.page.wait_for_function("document.getElementById('progress-image').naturalWidth > 100", timeout=30000)
+    assert f"session {sid}" in (page.page.locator("#progress-image").get_attribute("alt") or "")
+    with page.page.expect_download() as download:
+        page.page.locator("#progress-csv").click()
+    text = open(download.value.path(), encoding="utf-8").read()
+    assert text.startswith("session_id,date,status") and f"\n{sid}," in text
+    assert page.external == [] and page.errors == []

@@ -206,12 +206,46 @@ onSubmit($("#patient-form"), async (data) => {
 });
 
 // ---- one patient -----------------------------------------------------------------------------------------
+// ---- progress across sessions (GET /api/patients/{id}/progress and its chart) --------------------------------
+let progressShownFor = "";
+
+async function showProgress() {
+  if (!selected) return;
+  const patientId = selected.id;
+  const entries = await api(`/api/patients/${patientId}/progress`);
+  const key = JSON.stringify([patientId, entries.map((e) => e.session_id)]);
+  if (key === progressShownFor) return; // redrawn only when a session has ended
+  const png = entries.length ? await api(`/api/patients/${patientId}/progress.png`, { blob: true }) : null;
+  if (!selected || selected.id !== patientId) return;
+  progressShownFor = key;
+  const image = $("#progress-image");
+  if (image.src) URL.revokeObjectURL(image.src);
+  image.hidden = !png;
+  if (png) image.src = URL.createObjectURL(png);
+  const last = entries[entries.length - 1];
+  image.alt = last
+    ? `Progress chart of ${entries.length} sessions; the last, session ${last.session_id}: range covered ` +
+      Object.entries(last.range_covered_deg).map(([k, v]) => `${k} ${v[0].toFixed(0)} to ${v[1].toFixed(0)}°`).join(", ") +
+      `, guided ${last.time_guided_s.toFixed(1)} s, peak strain ${last.peak_strain_percent.toFixed(2)} %`
+    : "";
+  $("#progress-text").textContent = entries.length
+    ? `${entries.length} ended session${entries.length === 1 ? "" : "s"}: the range covered, the time guided (by strain ` +
+      "zones and at range limits), the peak strain per tendon against the threshold, the guidance events."
+    : "No ended session yet: the chart appears after the first one.";
+  $("#progress-csv").hidden = !entries.length;
+}
+
+$("#progress-csv").onclick = () =>
+  downloadFile(`/api/patients/${selected.id}/progress.csv`, `cuffguard-patient-${selected.id}-progress.csv`);
+
 /** Empty every panel that shows one patient's data (summary, zone preview, errors), before another opens. */
 function clearPatientPanels() {
   const summary = $("#summary");
   summary.hidden = true;
   summary.textContent = "";
   clearPreview("");
+  progressShownFor = "";
+  $("#progress-image").hidden = true;
   document.querySelectorAll("#patient .error").forEach((box) => (box.textContent = ""));
   $("#job").hidden = true;
   shownSessions = "";
@@ -233,6 +267,7 @@ async function openPatient(id) {
   fillEditForm(p);
   await Promise.all([refreshHistory(), refreshSessions(), refreshMaps()]);
   await showPreview();
+  await showProgress().catch((e) => ($("#progress-text").textContent = `No progress chart: ${e.message}`));
   $("#patient").scrollIntoView({ behavior: "instant", block: "start" });
 }
 
@@ -553,6 +588,7 @@ async function refreshSessions() {
 async function refresh() {
   await refreshPatients();
   await refreshSessions();
+  await showProgress();
 }
 
 async function start() {

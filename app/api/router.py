@@ -4,8 +4,20 @@ from __future__ import annotations
 
 from fastapi import APIRouter
 
-from app.api.routes import auth, jobs, maps, options, patients, session_data, sessions, thresholds, users, zones
+from app.api.routes import (
+    auth,
+    jobs,
+    maps,
+    options,
+    patients,
+    progress,
+    session_data,
+    sessions,
+    thresholds,
+    users,
+    zones,
+)
 
 api_router = APIRouter()
-for module in (auth, users, options, patients, thresholds, maps, jobs, zones, sessions, session_data):
+for module in (auth, users, options, patients, progress, thresholds, maps, jobs, zones, sessions, session_data):
     api_router.include_router(module.router)

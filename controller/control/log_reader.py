@@ -90,6 +90,7 @@ def summarize(data: SessionLogData) -> dict[str, Any]:
         "time_unsafe_s": float(np.sum(dt[unsafe])) if len(t) else 0.0,
         "fraction_unsafe": float(np.mean(unsafe)) if len(unsafe) else 0.0,
         "max_strain_percent": float(np.max(combined)) if len(combined) else 0.0,
+        "max_strain_percent_by_tendon": _peak_by_tendon(data),
         "max_shoulder_torque_nm": {
             n: float(np.max(np.abs(tau[:, k]))) if len(tau) else 0.0 for k, n in enumerate(names)
         },
@@ -104,6 +105,20 @@ def summarize(data: SessionLogData) -> dict[str, Any]:
     if session.get("mode") == "transparent":  # a registration session: the shoulder fit of its elbow path
         summary["registration"] = _registration(data)
     return summary
+
+
+def _peak_by_tendon(data: SessionLogData) -> dict[str, float]:
+    """The highest strain (%) of each tendon at the arm's poses; names from the first zone set attached (the
+    maps' tendons, in the order of /strain's values). Empty when the log has neither."""
+    per = data.field("/strain", "tendons")
+    zones = sorted(name for name in data.attachments if name.startswith("zones-"))
+    try:
+        tendons = json.loads(data.attachments[zones[0]])["tendons"] if zones else []
+    except (KeyError, ValueError, TypeError):
+        tendons = []
+    if not len(per) or per.ndim != 2 or len(tendons) != per.shape[1]:
+        return {}
+    return {str(name): float(v) for name, v in zip(tendons, np.max(per, axis=0), strict=True)}
 
 
 def _registration(data: SessionLogData) -> dict[str, Any]:
