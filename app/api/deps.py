@@ -27,7 +27,7 @@ from app.store.tables import User
 PatientId = Annotated[int, ID_TEXT, Path(ge=1, le=MAX_ID, description="patient id")]
 MapId = Annotated[int, ID_TEXT, Path(ge=1, le=MAX_ID, description="strain-map set id")]
 
-_bearer = OAuth2PasswordBearer(tokenUrl="/api/auth/token", auto_error=False)
+bearer_scheme = OAuth2PasswordBearer(tokenUrl="/api/auth/token", auto_error=False)  # the token, or None
 TOKEN_REQUIRED = "a bearer token is required: log in at POST /api/auth/token"
 PASSWORD_CHANGE_REQUIRED = (
     "this account still has the one-time password the server made: change it first at PUT /api/users/me/password"
@@ -74,7 +74,7 @@ def user_from_token(
     return user
 
 
-def get_current_user(context: ContextDep, db: DbDep, token: Annotated[str | None, Depends(_bearer)]) -> User:
+def get_current_user(context: ContextDep, db: DbDep, token: Annotated[str | None, Depends(bearer_scheme)]) -> User:
     return user_from_token(context, db, token)
 
 
@@ -103,4 +103,5 @@ PatientReader = Annotated[User, Depends(patient_reader)]
 
 
 SessionId = Annotated[int, ID_TEXT, Path(ge=1, le=MAX_ID, description="session id")]
-SessionOperator = Annotated[User, Depends(require_role("clinician", "service"))]  # create, run, read any session
+session_operator = require_role("clinician", "service")  # create, run, read any session
+SessionOperator = Annotated[User, Depends(session_operator)]

@@ -8,6 +8,8 @@ fails to serialise what it echoes (app.api.json_guard).
 
 from __future__ import annotations
 
+import math
+
 from fastapi import FastAPI, Request
 from fastapi.exceptions import RequestValidationError
 from fastapi.responses import JSONResponse
@@ -22,6 +24,7 @@ STATUS = {
     errors.TooLarge: 413,
     errors.NotAuthenticated: 401,
     errors.Forbidden: 403,
+    errors.TooManyRequests: 429,
 }
 
 
@@ -36,6 +39,8 @@ async def service_error_handler(request: Request, exc: Exception) -> JSONRespons
     assert isinstance(exc, errors.ServiceError)
     status = _status(exc)
     headers = {"WWW-Authenticate": "Bearer"} if status == 401 else None
+    if isinstance(exc, errors.TooManyRequests):
+        headers = {"Retry-After": str(max(1, math.ceil(exc.retry_after_s)))}
     if status == 422:
         loc = exc.field.split(".") if exc.field else ["body"]
         detail: object = [{"loc": loc, "msg": exc.message, "type": "value_error"}]

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from fastapi import APIRouter
 
+from app.api.routes import session_safety
 from app.api.routes import (
     auth,
     jobs,
@@ -19,5 +20,5 @@ from app.api.routes import (
 )
 
 api_router = APIRouter()
-for module in (auth, users, options, patients, progress, thresholds, maps, jobs, zones, sessions, session_data):
+for module in (auth, users, options, patients, progress, thresholds, maps, jobs, zones, sessions, session_safety, session_data):
     api_router.include_router(module.router)

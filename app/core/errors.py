@@ -37,6 +37,14 @@ class Forbidden(ServiceError):
     """The caller's role may not do this."""
 
 
+class TooManyRequests(ServiceError):
+    """Too many attempts (logins): try again after retry_after_s seconds (HTTP 429 with Retry-After)."""
+
+    def __init__(self, message: str, retry_after_s: float) -> None:
+        super().__init__(message)
+        self.retry_after_s = retry_after_s
+
+
 def plain_message(msg: str) -> str:
     """Pydantic's message without its "Value error, " / "Assertion failed, " prefix (a clinician reads these)."""
     for prefix in ("Value error, ", "Assertion failed, "):

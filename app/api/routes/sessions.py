@@ -1,5 +1,6 @@
 """Sessions: create, list, read, and run them (start, pause, resume, stop, a new threshold). The supervisor
-(app/sessions/supervisor.py) runs each as its own control process."""
+(app/sessions/supervisor.py) runs each as its own control process. Pause and stop are in
+app/api/routes/session_safety.py (the safety lane)."""
 
 from __future__ import annotations
 
@@ -75,23 +76,10 @@ def _command(session_id: int, command: Command, context: ContextDep, db: DbDep) 
     return sessions.to_public(row)
 
 
-@router.post("/{session_id}/pause", response_model=SessionPublic, responses={409: {"description": "not running"}})
-def pause_session(session_id: SessionId, _: SessionOperator, context: ContextDep, db: DbDep) -> SessionPublic:
-    """Hold the arm's pose (high stiffness) without ending the session."""
-    return _command(session_id, Command.PAUSE, context, db)
-
-
 @router.post("/{session_id}/resume", response_model=SessionPublic, responses={409: {"description": "not paused"}})
 def resume_session(session_id: SessionId, _: SessionOperator, context: ContextDep, db: DbDep) -> SessionPublic:
     """Back to patient-led motion."""
     return _command(session_id, Command.RESUME, context, db)
-
-
-@router.post("/{session_id}/stop", response_model=SessionPublic, responses={409: {"description": "not active"}})
-def stop_session(session_id: SessionId, _: SessionOperator, context: ContextDep, db: DbDep) -> SessionPublic:
-    """End the session: the control process holds the pose for its hold time, closes the log and exits
-    (status `stopping`, then `finished`)."""
-    return _command(session_id, Command.STOP, context, db)
 
 
 @router.put("/{session_id}/threshold", response_model=SessionPublic, responses={409: {"description": "not active"}})
