@@ -4,7 +4,6 @@ from __future__ import annotations
 
 from fastapi import APIRouter
 
-from app.api.routes import session_safety
 from app.api.routes import (
     auth,
     jobs,
@@ -13,6 +12,7 @@ from app.api.routes import (
     patients,
     progress,
     session_data,
+    session_safety,
     sessions,
     thresholds,
     users,
@@ -20,5 +20,18 @@ from app.api.routes import (
 )
 
 api_router = APIRouter()
-for module in (auth, users, options, patients, progress, thresholds, maps, jobs, zones, sessions, session_safety, session_data):
+for module in (
+    auth,
+    users,
+    options,
+    patients,
+    progress,
+    thresholds,
+    maps,
+    jobs,
+    zones,
+    sessions,
+    session_safety,
+    session_data,
+):
     api_router.include_router(module.router)
