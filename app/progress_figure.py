@@ -14,12 +14,13 @@ import numpy as np
 
 from app.models.progress import ProgressEntry
 
+LEGEND = {"loc": "upper left", "bbox_to_anchor": (1.01, 1.0), "fontsize": 9}  # beside the axes, off the data
 ANGLES = (("AR", "tab:purple", "o"), ("PE", "tab:blue", "s"), ("SE", "tab:orange", "^"))
 
 
 def progress_png(entries: list[ProgressEntry], title: str) -> bytes:
     """A PNG of the entries (oldest first); a figure that says so when there is none."""
-    fig, axes = plt.subplots(4, 1, figsize=(9.0, 10.5), sharex=True, layout="constrained")
+    fig, axes = plt.subplots(4, 1, figsize=(10.0, 10.5), sharex=True, layout="constrained")
     try:
         if not entries:
             for ax in axes:
@@ -47,7 +48,7 @@ def _draw(axes: np.ndarray, entries: list[ProgressEntry]) -> None:
                         label=angle if i == 0 else None)  # fmt: skip
                 ax.plot([i + (k - 1) * 0.12] * 2, lo_hi, marker, color=colour, ms=5)
     ax.set_ylabel("range covered (deg)")
-    ax.legend(loc="upper left", ncols=3, fontsize=9)
+    ax.legend(**LEGEND)
     ax = axes[1]
     zones = np.array([e.time_guided_by_zones_s if e.time_guided_by_zones_s is not None else e.time_guided_s
                       for e in entries])  # fmt: skip
@@ -55,7 +56,7 @@ def _draw(axes: np.ndarray, entries: list[ProgressEntry]) -> None:
     ax.bar(x, zones, color="tab:red", label="by strain zones")
     ax.bar(x, limits, bottom=zones, color="tab:gray", label="at range limits")
     ax.set_ylabel("time guided (s)")
-    ax.legend(loc="upper left", fontsize=9)
+    ax.legend(**LEGEND)
     ax = axes[2]
     tendons = sorted({t for e in entries for t in e.peak_strain_by_tendon_percent})
     for tendon in tendons:
@@ -66,12 +67,13 @@ def _draw(axes: np.ndarray, entries: list[ProgressEntry]) -> None:
     thresholds = [e.threshold_percent if e.threshold_percent is not None else np.nan for e in entries]
     ax.step(x, thresholds, where="mid", color="k", ls="--", label="threshold")
     ax.set_ylabel("peak strain (%)")
-    ax.legend(loc="upper left", ncols=3, fontsize=9)
+    ax.set_ylim(bottom=0.0)
+    ax.legend(**LEGEND)
     ax = axes[3]
     ax.bar(x - 0.2, [e.guidance_events for e in entries], width=0.4, label="zone entries")
     ax.bar(x + 0.2, [e.guided_exits for e in entries], width=0.4, label="guided exits")
     ax.set_ylabel("guidance events")
-    ax.legend(loc="upper left", fontsize=9)
+    ax.legend(**LEGEND)
     ax.set_xticks(x, labels)
     for ax in axes:
         ax.grid(alpha=0.3)
