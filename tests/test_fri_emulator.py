@@ -7,11 +7,14 @@ margins (states reached, faults raised, counts that must agree), never timings."
 
 from __future__ import annotations
 
+import contextlib
+import io
 import json
 import socket
 import subprocess
 import sys
 import threading
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -33,11 +36,15 @@ from controller.backends.fri.emulator_policy import (
 )
 from controller.backends.fri.errors import FriFault
 from controller.backends.fri.protocol import (
+    CommandMessage,
     ConnectionQuality,
     DriveState,
     MonitoringMessage,
     SafetyState,
     SessionState,
+    decode_command,
+    encode_command,
+    encode_monitoring,
 )
 from controller.robot.model import RobotModel
 
@@ -364,3 +371,82 @@ def test_fri_emulate_refuses_bad_input(args: list[str]) -> None:
     except SystemExit as exc:  # argparse's own refusal
         code = exc.code  # type: ignore[assignment]
     assert code == 2
+
+
+def robot_check_with(message: Callable[[int], bytes], *args: str) -> tuple[int, str, list[bytes]]:
+    """`cuffguard robot check` in this process, a scripted robot on 127.0.0.1 sending message(seq) for seq = 0, 1,
+    ... every 5 ms (as a robot does, from before the check listens); the exit status, what it printed, and the
+    answers the robot got."""
+    port = free_port()
+    robot = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    robot.bind(("127.0.0.1", 0))
+    robot.settimeout(0.005)
+    answers: list[bytes] = []
+    stop = threading.Event()
+
+    def send() -> None:
+        seq = 0
+        while not stop.is_set():
+            robot.sendto(message(seq), ("127.0.0.1", port))
+            seq += 1
+            try:
+                answers.append(robot.recv(2048))
+            except (TimeoutError, ConnectionRefusedError):
+                pass
+
+    out = io.StringIO()
+    thread = threading.Thread(target=send)
+    thread.start()
+    try:
+        with contextlib.redirect_stdout(out):
+            code = main(["robot", "check", "--fri-port", str(port), "--timeout", "2", "--watch", "0.5", *args])
+    finally:
+        stop.set()
+        thread.join()
+        robot.close()
+    return code, out.getvalue(), answers
+
+
+def monitoring_bytes(seq: int, state: SessionState) -> bytes:
+    q = np.zeros(7)
+    return encode_monitoring(
+        MonitoringMessage(
+            sequence_counter=seq,
+            reflected_sequence_counter=0,
+            session_state=state,
+            quality=ConnectionQuality.GOOD,
+            measured_q_rad=q,
+            measured_torque_nm=q,
+            external_torque_nm=q,
+            commanded_q_rad=q + 0.1,
+            ipo_q_rad=q + 0.2,
+        )
+    )
+
+
+CYCLE = [S.MONITORING_READY, S.COMMANDING_WAIT, S.COMMANDING_ACTIVE, S.IDLE, S.MONITORING_WAIT]
+
+
+def test_robot_check_never_commands() -> None:
+    code, out, answers = robot_check_with(lambda seq: monitoring_bytes(seq, CYCLE[seq % 5]))
+    assert code == 0 and "the robot was COMMANDING" in out
+    got = [decode_command(a) for a in answers]
+    assert len(got) > 5
+    assert {CYCLE[c.reflected_sequence_counter % 5] for c in got} <= {S.MONITORING_READY, S.MONITORING_WAIT}
+    assert all(c.joint_torque_nm is None and c.wrench is None for c in got)
+    assert all(np.allclose(c.joint_position_rad, 0.1) for c in got)  # the position the robot commanded
+
+
+def test_robot_check_names_the_hosts_it_ignored() -> None:
+    code, out, answers = robot_check_with(
+        lambda seq: monitoring_bytes(seq, S.MONITORING_WAIT), "--robot-host", "127.0.0.2", "--timeout", "0.5"
+    )
+    assert code == 1 and answers == []
+    assert "came from 127.0.0.1, not from --robot-host 127.0.0.2" in out
+
+
+def test_robot_check_reports_a_wrong_identifier() -> None:
+    q = np.zeros(7)
+    wrong = encode_command(CommandMessage(sequence_counter=0, reflected_sequence_counter=0, joint_position_rad=q))
+    code, out, _ = robot_check_with(lambda seq: wrong)
+    assert code == 1 and "FAULT (wrong_identifier)" in out
