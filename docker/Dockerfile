@@ -3,7 +3,8 @@
 # runs on the development machines.
 # Build from the repository root:  docker build -f docker/Dockerfile -t cuffguard .
 # Run:  docker run -p 8000:8000 -v cuffguard-data:/data -e CUFFGUARD_ADMIN_PASSWORD=... cuffguard
-#       (without CUFFGUARD_ADMIN_PASSWORD the first start prints a one-time password: docker logs)
+#       (without CUFFGUARD_ADMIN_PASSWORD the first start writes a one-time password to /data/initial-admin-password:
+#        docker exec ... cat /data/initial-admin-password; the first login replaces it)
 FROM python:3.11-slim
 WORKDIR /opt/cuffguard
 COPY pyproject.toml README.md ./
@@ -12,7 +13,7 @@ COPY app app
 COPY profiles profiles
 COPY web web
 RUN pip install --no-cache-dir . && useradd --system --home-dir /data cuffguard \
-    && mkdir -p /data && chown cuffguard /data
+    && mkdir -p -m 0700 /data && chown cuffguard /data
 ENV CUFFGUARD_PROFILES=/opt/cuffguard/profiles \
     CUFFGUARD_WEB=/opt/cuffguard/web \
     CUFFGUARD_HOST=0.0.0.0 \

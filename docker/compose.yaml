@@ -1,7 +1,8 @@
 # docker compose -f docker/compose.yaml up   (from the repository root; untested here: no Docker engine)
 # The data folder (store, strain maps, token secret) lives in the named volume cuffguard-data.
 # Set CUFFGUARD_ADMIN_PASSWORD (e.g. in a .env file beside this one), or read the one-time password that the
-# first start prints: docker compose -f docker/compose.yaml logs cuffguard
+# first start writes (the first login replaces it):
+#   docker compose -f docker/compose.yaml exec cuffguard cat /data/initial-admin-password
 services:
   cuffguard:
     build:

@@ -8,7 +8,9 @@
                                  DATA/secret_key (mode 0600)
     CUFFGUARD_TOKEN_MINUTES      bearer token lifetime in minutes, 1..1440 (default 60)
     CUFFGUARD_ADMIN_USERNAME     the clinician account created on first start (default clinician)
-    CUFFGUARD_ADMIN_PASSWORD     its password (>= 8 characters); default: a random one-time password, printed once
+    CUFFGUARD_ADMIN_PASSWORD     its password (app/core/passwords.py's rules at the first start; >= 8 characters
+                                 always); default: a random one-time password in DATA/initial-admin-password
+                                 (0600, never printed), to be changed at the first login
     CUFFGUARD_PROFILES           where the shipped profiles are (the demo patient is imported on first start)
     CUFFGUARD_WEB                where the browser pages are (default web/ beside the code)
     CUFFGUARD_VIEWER_PORT        TCP port of the 3D strain-sphere view (viser; default 8081, 0 = any free,
