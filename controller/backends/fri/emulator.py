@@ -76,6 +76,7 @@ class EmulatorReport:
     final_quality: str = ""
     faults: str = "none"
     link: LinkCounts = field(default_factory=LinkCounts)
+    interrupted: bool = False
 
     def as_dict(self) -> dict[str, Any]:
         """JSON-ready."""
@@ -90,7 +91,8 @@ class EmulatorReport:
             else "no latency (no answer)"
         )
         return [
-            f"FRI emulator: {self.duration_s:.2f} s at {self.send_period_ms} ms, faults: {self.faults}",
+            f"FRI emulator: {self.duration_s:.2f} s at {self.send_period_ms} ms, faults: {self.faults}"
+            + (" (interrupted)" if self.interrupted else ""),
             f"  monitoring messages sent {self.messages} (on the wire {self.link.sent}; dropped {self.link.dropped},"
             f" duplicated {self.link.duplicated}, reordered {self.link.reordered}, cut {self.link.cut})",
             f"  answers received {self.answers}: on time {self.on_time}, late {self.late}, missing {self.missing},"
@@ -209,7 +211,8 @@ class FriEmulator:
         return None
 
     def run(self, duration_s: float) -> EmulatorReport:
-        """Emulate for duration_s seconds of real time (>= one period); the report of what was seen."""
+        """Emulate for duration_s seconds of real time (>= one period); the report of what was seen (also after
+        Ctrl-C: `interrupted`)."""
         if not (math.isfinite(duration_s) and duration_s > 0):
             raise ValueError(f"duration_s must be a positive number of seconds, got {duration_s!r}")
         period = self._period_ms * 1e-3
@@ -221,28 +224,32 @@ class FriEmulator:
         t0 = time.perf_counter()
         msg, data = self._prepare(0, 0.0, done, report)
         previous = msg
-        for k in range(n):
-            t_k = k * period
-            self._await(k - 1, previous, t0 + t_k, sent_at, latencies, report)  # until message k is due
-            now = time.perf_counter()
-            if now > t0 + t_k + 0.5 * period:  # behind (the machine was busy): the schedule restarts from now
-                t0 = now - t_k
-                report.overruns += 1
-            self._link.send(data, now)
-            self._link.flush(now)
-            sent_at[k] = now
-            report.messages += 1
-            answered = self._await(k, msg, t0 + t_k + period, sent_at, latencies, report, until_judged=True)
-            self._policy.record(answered)
-            if k not in self._judged:
-                self._judged[k] = "missing"
-                report.missing += 1
-            self._step()  # as soon as the answer is in: the next message is ready when due
-            sent_at.pop(k - 50, None)  # keep the last 50 for late answers
-            self._judged.pop(k - 50, None)
-            previous = msg
-            if k + 1 < n:
-                msg, data = self._prepare(k + 1, (k + 1) * period, done, report)
+        try:
+            for k in range(n):
+                t_k = k * period
+                self._await(k - 1, previous, t0 + t_k, sent_at, latencies, report)  # until message k is due
+                now = time.perf_counter()
+                if now > t0 + t_k + 0.5 * period:  # behind (the machine was busy): the schedule restarts from now
+                    t0 = now - t_k
+                    report.overruns += 1
+                self._link.send(data, now)
+                self._link.flush(now)
+                sent_at[k] = now
+                report.messages += 1
+                answered = self._await(k, msg, t0 + t_k + period, sent_at, latencies, report, until_judged=True)
+                self._policy.record(answered)
+                if k not in self._judged:
+                    self._judged[k] = "missing"
+                    report.missing += 1
+                self._step()  # as soon as the answer is in: the next message is ready when due
+                sent_at.pop(k - 50, None)  # keep the last 50 for late answers
+                self._judged.pop(k - 50, None)
+                previous = msg
+                if k + 1 < n:
+                    msg, data = self._prepare(k + 1, (k + 1) * period, done, report)
+        except KeyboardInterrupt:  # Ctrl-C: the report of what ran
+            report.interrupted = True
+            report.duration_s = report.messages * period
         self._drain(sent_at, latencies, report, time.perf_counter() + 2 * period)
         if latencies:
             report.latency_median_ms = 1e3 * statistics.median(latencies)
