@@ -11,6 +11,7 @@ from app.api.routes import (
     options,
     patients,
     progress,
+    reports,
     session_data,
     session_safety,
     sessions,
@@ -33,5 +34,6 @@ for module in (
     sessions,
     session_safety,
     session_data,
+    reports,
 ):
     api_router.include_router(module.router)
