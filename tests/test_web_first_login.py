@@ -50,6 +50,12 @@ def test_the_first_login_asks_for_a_password_of_ones_own(page: Page, fresh_serve
     page.page.click("button[type=submit]")
     page.page.wait_for_selector("#patients tbody tr")  # the dashboard, logged in with the new password
     assert "Demo Patient" in page.page.locator("#patients").inner_text()
+    # every threshold input takes the clinical range from GET /api/options, per tendon too
+    bounds = page.page.evaluate(
+        "[...document.querySelectorAll('#threshold-form input[type=number], #patient-form [name=overall_percent],"
+        " #zones-form [name=threshold]')].map((i) => [i.name, i.min, i.max])"
+    )
+    assert len(bounds) == 7 and all(b[1:] == ["0.5", "10"] for b in bounds), bounds
     assert page.external == [] and page.errors == []
     assert not (fresh_server.data_dir / "initial-admin-password").exists()
     for password, status in ((one_time, 401), (NEW_PASSWORD, 200)):

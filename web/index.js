@@ -178,7 +178,7 @@ function applyOptions() {
   const reason = $("#threshold-form [name=reason]").closest("label");
   options.tendons.forEach((t) => {
     const label = el("label", `${tendonLabel(t)}, % `);
-    label.append(el("input", null, { name: t, type: "number", step: "0.1", min: "0.1", max: "100", placeholder: "overall" }));
+    label.append(el("input", null, { name: t, type: "number", step: "0.1", placeholder: "overall" }));
     reason.before(label);
   });
   const sf = $("#session-form");
@@ -191,6 +191,9 @@ function applyOptions() {
     setBounds(sf[k], s);
     sf[k].placeholder = String(s.default);
   });
+  // every threshold input takes the clinical range the server checks (per tendon too)
+  const thresholdInputs = [$("#patient-form").overall_percent, $("#zones-form").threshold, ...$("#threshold-form").querySelectorAll("input[type=number]")];
+  thresholdInputs.forEach((input) => setBounds(input, options.threshold_percent));
   showModeFields();
 }
 
