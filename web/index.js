@@ -3,12 +3,15 @@
 // summary). Every action is a call of the REST API (/docs); errors show the server's message where they happen.
 
 import { api, logout, token, withLogin } from "/web/common.js";
+import { registrationPanel } from "/web/registration.js";
 
 let options = null; // GET /api/options: the names and bounds the server validates with (applyOptions)
 let patients = [];
 let selected = null; // the open patient's record
 
 const $ = (selector, root = document) => root.querySelector(selector);
+// the shoulder registration panel (web/registration.js): after an acceptance the profile is shown anew
+const registration = registrationPanel($("#registration"), { onAccepted: (p) => openPatient(p.id) });
 
 function el(tag, text, attrs = {}) {
   const e = document.createElement(tag);
@@ -168,6 +171,7 @@ const MODE_LABELS = {
   free: "free: all angles (thesis exp. 3)",
   fixed_ar: "axial rotation held (exp. 1)",
   fixed_position: "PE and SE held (exp. 2)",
+  transparent: "transparent: no guidance (shoulder registration)",
 }; // display text only: a mode without one shows its name
 
 /** Everything the dashboard takes from GET /api/options: both patient forms, the per-tendon thresholds, and the
@@ -268,7 +272,7 @@ async function openPatient(id) {
   options.tendons.forEach((t) => (form[t].value = (p.threshold && p.threshold.per_tendon_percent[t]) || ""));
   form.reason.value = "";
   fillEditForm(p);
-  await Promise.all([refreshHistory(), refreshSessions(), refreshMaps()]);
+  await Promise.all([refreshHistory(), refreshSessions(), refreshMaps(), registration.show(p)]);
   await showPreview();
   await showProgress().catch((e) => ($("#progress-text").textContent = `No progress chart: ${e.message}`));
   $("#patient").scrollIntoView({ behavior: "instant", block: "start" });
