@@ -169,7 +169,7 @@ def test_bad_session_requests_get_422_naming_the_field(api: httpx.Client, body: 
     assert r.status_code == 422, r.text
     assert field in json.dumps(r.json()["detail"]), r.text
     if body.get("backend") == "fri":
-        assert "not available yet" in r.text
+        assert "no robot over FRI" in r.text  # this server has none (tests/test_fri_session.py: one that has)
     assert len(api.get("/api/sessions").json()) == before  # nothing stored
 
 

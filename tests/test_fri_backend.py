@@ -4,8 +4,10 @@ with its reason, the velocity estimate and the link's status."""
 
 from __future__ import annotations
 
+import contextlib
 import math
 import socket
+import threading
 import time
 from collections.abc import Iterator
 from typing import Any
@@ -69,6 +71,34 @@ class Robot:
     def answer(self) -> Any:
         return decode_command(self.sock.recv(2048))
 
+    def start(self, states: tuple[SessionState, ...], **fields: Any) -> threading.Thread:
+        """In the background, as a robot does: the first state every 2 ms until the client answers (it listens
+        from its first read_state), then the others, one per answer; `answers` collects the answers."""
+        self.answers: list[Any] = []
+
+        def run() -> None:
+            self.sock.settimeout(0.002)
+            for _ in range(2500):
+                self.send(states[0], **fields)
+                try:
+                    self.answers.append(self.answer())
+                    break
+                except TimeoutError:
+                    self.seq = 0  # the client had not started: no message was lost for it
+            self.sock.settimeout(1.0)
+            for i, state in enumerate(states[1:]):
+                self.send(state, **fields)
+                if i < len(states) - 2:
+                    self.answers.append(self.answer())
+
+        def guarded() -> None:
+            with contextlib.suppress(OSError):  # the test closed the socket: a refused robot stops here
+                run()
+
+        thread = threading.Thread(target=guarded, daemon=True)
+        thread.start()
+        return thread
+
     def close(self) -> None:
         self.sock.close()
 
@@ -82,12 +112,16 @@ def link() -> Iterator[tuple[FriBackend, Robot]]:
     robot.close()
 
 
-def connect(backend: FriBackend, robot: Robot, **fields: Any) -> None:
-    for state in (S.MONITORING_WAIT, S.MONITORING_READY, S.COMMANDING_WAIT, S.COMMANDING_ACTIVE):
-        robot.send(state, **fields)
+CONNECT = (S.MONITORING_WAIT, S.MONITORING_READY, S.COMMANDING_WAIT, S.COMMANDING_ACTIVE)
+
+
+def connect(backend: FriBackend, robot: Robot, **fields: Any) -> list[Any]:
+    """Up to COMMANDING_ACTIVE; the answers to the three states before it."""
+    thread = robot.start(CONNECT, **fields)
     backend.read_state()
-    for _ in range(3):
-        robot.answer()
+    thread.join(5.0)
+    assert len(robot.answers) == 3
+    return robot.answers
 
 
 def test_it_is_a_backend_and_a_robot_link(link: tuple[FriBackend, Robot]) -> None:
@@ -98,13 +132,11 @@ def test_it_is_a_backend_and_a_robot_link(link: tuple[FriBackend, Robot]) -> Non
 
 def test_it_answers_each_state_as_fri_requires_until_commanding(link: tuple[FriBackend, Robot]) -> None:
     backend, robot = link
-    for state in (S.MONITORING_WAIT, S.MONITORING_READY, S.COMMANDING_WAIT, S.COMMANDING_ACTIVE):
-        robot.send(state)
+    answers = connect(backend, robot)
     state = backend.read_state()
     np.testing.assert_allclose(state.q, Q0)
     np.testing.assert_allclose(state.tau_measured, 0.5)
     assert state.t == 0.0 and not state.dq.any()
-    answers = [robot.answer() for _ in range(3)]
     assert [a.reflected_sequence_counter for a in answers] == [0, 1, 2]
     assert [a.sequence_counter for a in answers] == [0, 1, 2]
     assert answers[0].joint_torque_nm is None and answers[1].joint_torque_nm is None  # monitoring: position only
@@ -187,7 +219,7 @@ def test_a_robot_set_up_otherwise_is_refused_before_commanding(
     link: tuple[FriBackend, Robot], fields: dict[str, Any], reason: str
 ) -> None:
     backend, robot = link
-    robot.send(S.COMMANDING_WAIT, **fields)
+    robot.start((S.COMMANDING_WAIT,), **fields)
     with pytest.raises(BackendError, match=reason):
         backend.read_state()
 
@@ -196,7 +228,7 @@ def test_a_robot_that_never_commands_ends_the_wait_with_what_it_saw() -> None:
     backend = FriBackend(0, timeout_s=0.05, connect_timeout_s=0.3)
     robot = Robot(backend.port)
     try:
-        robot.send(S.MONITORING_READY)
+        robot.start((S.MONITORING_READY,))
         with pytest.raises(BackendError, match=r"within 0.3 s .*last session state MONITORING_READY"):
             backend.read_state()
     finally:
@@ -218,23 +250,18 @@ def test_bad_commands_are_refused_and_nothing_is_sent(link: tuple[FriBackend, Ro
         backend.send_command(np.zeros(7))
 
 
-def test_lateness_counts_the_time_behind_a_backlog(link: tuple[FriBackend, Robot]) -> None:
+def test_lateness_is_the_time_from_the_message_to_its_answer(link: tuple[FriBackend, Robot]) -> None:
     backend, robot = link
     connect(backend, robot)
-    for _ in range(50):  # on time: answered within a fraction of the period
-        backend.send_command(np.zeros(7))
-        robot.answer()
-        robot.send()
-        backend.step()
     backend.send_command(np.zeros(7))
-    assert backend.answer_late_s() < 0.001
+    assert backend.answer_late_s() < 0.001  # answered at once
     robot.answer()
-    # a message the robot sent 5 ms before it is read (its clock says so): the answer is at least 5 ms late
-    robot.send(t=time.perf_counter() - 0.005)
+    robot.send()
     backend.step()
+    time.sleep(0.005)  # a tick that took 5 ms
     backend.send_command(np.zeros(7))
-    assert backend.answer_late_s() >= 0.005 - 1e-4
-    assert backend.link_status()["late_answers"] >= 1
+    assert backend.answer_late_s() >= 0.005
+    assert backend.link_status()["late_answers"] == 1 and backend.link_status()["answer_late_us"] >= 5000
 
 
 def test_the_velocity_filter_keeps_its_estimate_on_a_repeated_time() -> None:

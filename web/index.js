@@ -190,6 +190,16 @@ function applyOptions() {
   sf.scenario.replaceChildren(...options.scenarios.map((s) => el("option", s, { value: s })));
   sf.mode.value = options.session_defaults.mode;
   sf.scenario.value = options.session_defaults.scenario;
+  // the backends this server offers (GET /api/options): the stand-in, and the robot over FRI where configured
+  const fri = options.fri_robot;
+  const backendLabels = { mujoco: "MuJoCo stand-in (simulated patient)", fri: fri && `KUKA robot over FRI (${fri.robot_host}:${fri.port})` };
+  sf.backend.replaceChildren(...options.backends.map((b) => el("option", backendLabels[b] || b, { value: b })));
+  sf.backend.value = "mujoco";
+  $("#backend-note").textContent = fri
+    ? `Sessions run on the MuJoCo stand-in with a simulated patient, or on the robot over FRI at ${fri.robot_host}:${fri.port}` +
+      ` (${1000 / fri.send_period_ms} Hz, its send period): its robot application must be running, set up as docs/robot.md says.`
+    : "Sessions run on the MuJoCo stand-in of the robot with a simulated patient (this server has no robot over FRI).";
+  showBackendFields();
   ["ar", "pe", "se"].forEach((a) => setBounds(sf[`mode_${a}_deg`], options.range_of_motion_deg[a]));
   Object.entries(options.stiffness).forEach(([k, s]) => {
     setBounds(sf[k], s);
@@ -477,6 +487,12 @@ function showModeFields() {
   document.querySelectorAll("#session-form [data-mode]").forEach((label) => (label.hidden = label.dataset.mode !== mode));
 }
 $("#session-form").mode.onchange = showModeFields;
+/** The fields of the chosen backend only: scenario, rate and real time are the stand-in's (the robot sets its own). */
+function showBackendFields() {
+  const backend = $("#session-form").backend.value || "mujoco";
+  document.querySelectorAll("#session-form [data-backend]").forEach((label) => (label.hidden = label.dataset.backend !== backend));
+}
+$("#session-form").backend.onchange = showBackendFields;
 showModeFields();
 
 onSubmit($("#session-form"), async (data) => {
@@ -484,12 +500,14 @@ onSubmit($("#session-form"), async (data) => {
     patient_id: selected.id,
     map_id: numberOrNull(data.get("map_id")),
     mode: data.get("mode"),
+    backend: data.get("backend") || "mujoco",
     scenario: data.get("scenario"),
     duration_s: Number(data.get("duration_s")),
     rate_hz: Number(data.get("rate_hz")),
     realtime: data.get("realtime") === "on",
     stiffness: {},
   };
+  if (body.backend !== "mujoco") ["scenario", "rate_hz", "realtime"].forEach((k) => delete body[k]); // the robot's own
   // the held angles of the chosen mode: the inputs of its labels (data-mode)
   document.querySelectorAll(`#session-form [data-mode="${body.mode}"] input`).forEach((i) => (body[i.name] = Number(i.value)));
   Object.keys(options.stiffness).forEach((k) => {

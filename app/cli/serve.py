@@ -1,6 +1,7 @@
 """`cuffguard serve`: the session server (FastAPI + uvicorn) on a data folder.
 
-    cuffguard serve [--host 127.0.0.1] [--port 8000] [--data DIR] [--viewer-port 8081|off] [--dev]
+    cuffguard serve [--host 127.0.0.1] [--port 8000] [--data DIR] [--viewer-port 8081|off] [--fri-robot HOST[:PORT]]
+                    [--dev]
 
 Flags override the environment (CUFFGUARD_HOST, CUFFGUARD_PORT, CUFFGUARD_DATA; see app/core/config.py).
 --port 0 binds any free port; the server prints the address it listens on ("cuffguard: serving on ...").
@@ -43,6 +44,13 @@ def add_commands(sub: Any) -> None:
         type=_viewer_port,
         help="port of the 3D strain-sphere view (viser), 0 = any free, off = none (default 8081)",
     )
+    p.add_argument(
+        "--fri-robot",
+        default=None,
+        metavar="HOST[:PORT]",
+        help="offer sessions on a KUKA robot over FRI: its controller's address and the client's UDP port (default"
+        " 30200; default $CUFFGUARD_FRI_ROBOT or none; docs/robot.md)",
+    )
     p.add_argument("--dev", action="store_true", help="development mode (accepts weak given secrets)")
     p.set_defaults(func=cmd_serve)
 
@@ -66,7 +74,7 @@ def cmd_serve(args: argparse.Namespace) -> int:
     try:
         settings = Settings.from_env(
             host=args.host, port=args.port, data_dir=args.data, environment="development" if args.dev else None,
-            viewer_port=args.viewer_port,
+            viewer_port=args.viewer_port, fri_robot=args.fri_robot,
         )  # fmt: skip
     except ValidationError as exc:
         first = exc.errors()[0]

@@ -17,6 +17,10 @@
                                  off = no 3D view; a taken port: viser takes the next free one)
     CUFFGUARD_MAP_SCHEDULER      a Dask scheduler (tls://host:port or tcp://host:port) for strain-map jobs;
                                  default none: a job runs on this machine (its workers in a local cluster)
+    CUFFGUARD_FRI_ROBOT          a KUKA robot over FRI that sessions may run on: HOST[:PORT], the robot controller's
+                                 address and the client's UDP port (default 30200; app/core/robots.py); default
+                                 none: only the MuJoCo stand-in
+    CUFFGUARD_FRI_SEND_PERIOD_MS the send period its robot application is set to, 1..5 ms (default 2: 500 Hz)
 
 There is no default secret and no default password. A given secret or password that is a known placeholder
 ("changethis", ...) or too short is refused outside development.
@@ -32,6 +36,7 @@ from typing import Literal, Self
 from pydantic import BaseModel, ConfigDict, Field, SecretStr, field_validator, model_validator
 
 from app.core.paths import profiles_dir, web_dir
+from app.core.robots import FriRobot
 
 PLACEHOLDER_SECRETS = frozenset({"changethis", "changeme", "secret", "password", "admin", "cuffguard"})
 MIN_SECRET_CHARS = 32
@@ -58,6 +63,18 @@ class Settings(BaseModel):
         default=None, pattern=r"^(tcp|tls)://\S+$", description="Dask scheduler for map jobs; None: this machine"
     )
     max_upload_bytes: int = Field(default=256 * 1024 * 1024, ge=1, description="largest strain-map upload in bytes")
+    fri_robot: FriRobot | None = Field(default=None, description="a robot over FRI; None: the stand-in only")
+
+    @model_validator(mode="before")
+    @classmethod
+    def _fri_robot(cls, data: object) -> object:
+        """fri_robot as HOST[:PORT] (flag or environment), with fri_send_period_ms beside it."""
+        if isinstance(data, Mapping):
+            data = dict(data)
+            period = data.pop("fri_send_period_ms", None)
+            if isinstance(data.get("fri_robot"), str):
+                data["fri_robot"] = FriRobot.parse(data["fri_robot"], None if period is None else int(period))
+        return data
 
     @field_validator("viewer_port", mode="before")
     @classmethod
@@ -114,6 +131,8 @@ class Settings(BaseModel):
             "web_dir": "CUFFGUARD_WEB",
             "viewer_port": "CUFFGUARD_VIEWER_PORT",
             "map_scheduler": "CUFFGUARD_MAP_SCHEDULER",
+            "fri_robot": "CUFFGUARD_FRI_ROBOT",
+            "fri_send_period_ms": "CUFFGUARD_FRI_SEND_PERIOD_MS",
         }
         values: dict[str, object] = {field: env[var] for field, var in keys.items() if env.get(var)}
         values.update({k: v for k, v in overrides.items() if v is not None})

@@ -11,6 +11,7 @@ from app.models.common import Finite
 from app.models.ids import StrictId
 from app.models.threshold import ThresholdBase, ThresholdStored
 from controller.backends import ScenarioName
+from controller.control.backend_options import BackendKind
 from controller.control.config import SessionConfig, StiffnessPos, StiffnessRot
 from controller.control.modes import ModeName
 from controller.safety import RangeOfMotion
@@ -63,7 +64,9 @@ class SessionBase(BaseModel):
     mode_se_deg: Finite | None = Field(default=None, ge=THESIS_ROM.se[0], le=THESIS_ROM.se[1],
                                        description="held SE (fixed_position), deg")  # fmt: skip
     stiffness: Stiffness = Field(default_factory=Stiffness)
-    backend: Literal["mujoco", "fri"] = Field(default="mujoco", description="mujoco (the stand-in); fri: not yet")
+    backend: BackendKind = Field(
+        default="mujoco", description="mujoco: the stand-in; fri: the server's robot over FRI (GET /api/options)"
+    )
     scenario: ScenarioName = Field(default="exp3", description="the simulated patient's behaviour (MuJoCo stand-in)")
     seed: int = Field(default=0, ge=0, le=2**31, strict=True, description="drives the 'explore' scenario")
     duration_s: float = Field(default=30.0, gt=0, le=4 * 3600, description="seconds")

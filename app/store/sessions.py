@@ -15,15 +15,15 @@ from sqlalchemy import delete, select
 from sqlalchemy.orm import Session
 
 from app.core.errors import Conflict, InvalidInput, NotFound, plain_message
+from app.core.robots import FriRobot
 from app.models.patient import RangeOfMotion
 from app.models.sessions import ACTIVE, SessionCreate, SessionPublic
 from app.store.maps import get_maps, latest_maps, stored_path
 from app.store.patients import control_profile, get_active_patient
 from app.store.session_checks import check_held_angles, check_reachable, patient_threshold
+from app.store.session_robot import session_backend
 from app.store.tables import SessionRecord, utc_now
 from controller.control.config import SessionConfig
-
-ROBOT = {"mujoco": "mujoco-sim"}  # backend -> robot; one robot per backend for now
 
 
 def sessions_dir(data_dir: Path) -> Path:
@@ -45,15 +45,14 @@ def to_public(row: SessionRecord, summary: dict[str, Any] | None = None) -> Sess
 
 
 def _config(data: SessionCreate, profile: dict[str, Any], maps: Path, threshold: Any, rom: RangeOfMotion,
-            log: Path) -> dict[str, Any]:  # fmt: skip
+            log: Path, backend: dict[str, Any]) -> dict[str, Any]:  # fmt: skip
     stiffness = data.stiffness.model_dump(exclude_none=True)
     rom_deg = rom.for_controller()
     values: dict[str, Any] = {
         "patient": profile, "maps_path": str(maps), "threshold": threshold, "mode": data.mode,
         "mode_ar_deg": data.mode_ar_deg, "mode_pe_deg": data.mode_pe_deg, "mode_se_deg": data.mode_se_deg,
         "rom_ar_deg": rom_deg.ar, "rom_pe_deg": rom_deg.pe, "rom_se_deg": rom_deg.se,
-        "backend": data.backend, "scenario": data.scenario,
-        "seed": data.seed, "duration_s": data.duration_s, "rate_hz": data.rate_hz, "realtime": data.realtime,
+        "duration_s": data.duration_s, **backend,
         "log_path": str(log), "telemetry_rate_hz": 50.0, **stiffness,
     }  # fmt: skip
     try:
@@ -64,10 +63,10 @@ def _config(data: SessionCreate, profile: dict[str, Any], maps: Path, threshold:
         raise InvalidInput(f"{field}: {plain_message(str(err['msg']))}", field=f"body.{field}") from exc
 
 
-def create_session(db: Session, data_dir: Path, maps_dir: Path, data: SessionCreate, by: str) -> SessionRecord:
-    if data.backend == "fri":
-        raise InvalidInput("backend: 'fri' (the real robot's FRI bridge) is not available yet; use 'mujoco'",
-                           field="body.backend")  # fmt: skip
+def create_session(db: Session, data_dir: Path, maps_dir: Path, data: SessionCreate, by: str,
+                   fri_robot: FriRobot | None = None) -> SessionRecord:  # fmt: skip
+    """A new session (validated into its SessionConfig); on `fri`, the server's robot over FRI (None: refused)."""
+    robot, backend = session_backend(data, fri_robot)
     patient = get_active_patient(db, data.patient_id)
     maps = get_maps(db, patient.id, data.map_id) if data.map_id is not None else latest_maps(db, patient.id)
     if data.threshold is None and patient.threshold is None:
@@ -78,14 +77,14 @@ def create_session(db: Session, data_dir: Path, maps_dir: Path, data: SessionCre
     check_reachable(data, patient)
     request = data.model_dump(mode="json") | {"map_id": maps.id, "threshold": threshold.model_dump(mode="json")}
     row = SessionRecord(
-        patient_id=patient.id, map_id=maps.id, robot=ROBOT[data.backend], status="created", reason="",
+        patient_id=patient.id, map_id=maps.id, robot=robot, status="created", reason="",
         request=request, config={}, unresponsive=False, created_by=by,
     )  # fmt: skip
     db.add(row)
     db.flush()
     row.config = _config(
         data, control_profile(patient), stored_path(maps_dir, maps), threshold.for_zones(tuple(maps.tendons)), rom,
-        log_path(data_dir, row.id),
+        log_path(data_dir, row.id), backend,
     )  # fmt: skip
     db.commit()
     return row

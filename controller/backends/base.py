@@ -68,8 +68,8 @@ class RobotLink(Protocol):
     message, so the loop takes its deadline from the link instead of a local schedule, and logs the link."""
 
     def answer_late_s(self) -> float:
-        """How late the last command went out, s: from when the message it answers was due (the robot's send
-        time on the link's best observed delay) to its sending; 0.0 before the first answer."""
+        """How late the last command went out, s: from the arrival of the robot's message it answers to its
+        sending; 0.0 before the first answer."""
         ...
 
     def link_status(self) -> dict[str, Any]:

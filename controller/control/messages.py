@@ -123,7 +123,7 @@ class RobotLinkStatus(_Message):
     """A real robot's link (FRI backend only), about 50 Hz and at every change of its states: the robot's session
     state, connection quality and safety state as FRI names them, the send period (ms), and the counts so far of
     monitoring messages received and lost, duplicate, stale (out of order) and refused datagrams, and answers late
-    (more than half a period after their message was due; the latest lateness in us)."""
+    (sent more than half a period after their message arrived; the latest lateness in us)."""
 
     session_state: str
     quality: str

@@ -6,11 +6,13 @@ from __future__ import annotations
 from fastapi import APIRouter
 from pydantic import BaseModel, Field
 
-from app.api.deps import CurrentUser
+from app.api.deps import ContextDep, CurrentUser
+from app.core.robots import FriRobot
 from app.models.patient import SIDES, THESIS_ROM, Side
 from app.models.sessions import SessionBase, Stiffness
 from controller.backends import SCENARIOS, ScenarioName
 from controller.body_size import BODY_MASS_KG, UPPER_ARM_LENGTH_M
+from controller.control.backend_options import BackendKind
 from controller.control.config import STIFFNESS_POS_N_M, STIFFNESS_ROT_NM_RAD, SessionConfig
 from controller.control.modes import MODES, ModeName
 from controller.maps import TENDONS, Tendon
@@ -43,6 +45,8 @@ class Options(BaseModel):
         description="k_high_pos, k_low_pos (N/m), k_high_rot, k_low_rot (Nm/rad); the low bound is exclusive"
     )
     session_defaults: dict[str, str] = Field(description="a new session's mode and scenario when unset")
+    backends: list[BackendKind] = Field(description="the backends this server offers: mujoco, and fri if configured")
+    fri_robot: FriRobot | None = Field(description="the robot over FRI sessions with backend fri run on, or none")
 
 
 def _bounds(pair: tuple[float, float]) -> Bounds:
@@ -50,7 +54,7 @@ def _bounds(pair: tuple[float, float]) -> Bounds:
 
 
 @router.get("", response_model=Options)
-def read_options(_: CurrentUser) -> Options:
+def read_options(_: CurrentUser, context: ContextDep) -> Options:
     """Names (zone methods, exercise modes, scenarios, tendons, sides) and bounds (range of motion, body size,
     threshold, stiffness) as the server validates them."""
     bounds = {"pos": STIFFNESS_POS_N_M, "rot": STIFFNESS_ROT_NM_RAD}
@@ -70,5 +74,7 @@ def read_options(_: CurrentUser) -> Options:
         body_mass_kg=_bounds(BODY_MASS_KG),
         threshold_percent=_bounds(THRESHOLD_PERCENT),
         stiffness=stiffness,
+        backends=["mujoco", "fri"] if context.settings.fri_robot else ["mujoco"],
+        fri_robot=context.settings.fri_robot,
         session_defaults={name: SessionBase.model_fields[name].default for name in ("mode", "scenario")},
     )

@@ -34,7 +34,7 @@ def create_session(data: SessionCreate, user: SessionOperator, context: ContextD
     newest strain maps and current threshold; the patient's range of motion always applies. Backend `mujoco`
     only (`fri`: 422, not available yet)."""
     s = context.settings
-    return sessions.to_public(sessions.create_session(db, s.data_dir, s.maps_dir, data, user.username))
+    return sessions.to_public(sessions.create_session(db, s.data_dir, s.maps_dir, data, user.username, s.fri_robot))
 
 
 @router.get("", response_model=list[SessionPublic])

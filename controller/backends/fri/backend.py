@@ -4,9 +4,9 @@ The robot's clock paces the loop: step() waits for the robot's next monitoring m
 read_state() gives its measurements, send_command() answers it at once with the joint torques (on top of the
 robot's own gravity compensation; the joint position sent with them is the robot's interpolated one, as FRI
 requires: controller.backends.fri.client). The first read_state() waits for the robot to reach
-COMMANDING_ACTIVE (at most connect_timeout_s), answering the monitoring states with positions and
-COMMANDING_WAIT with zero torque, and refuses a robot application set up otherwise than configured (send period,
-receive multiplier, torque command mode, joint impedance control).
+COMMANDING_ACTIVE (at most connect_timeout_s; the messages that queued before it are dropped), answering the
+monitoring states with positions and COMMANDING_WAIT with zero torque, and refuses a robot application set up
+otherwise than configured (send period, receive multiplier, torque command mode, joint impedance control).
 
 Faults (BackendError "FRI <reason>: ...", which ends the loop in the safe state with the reason in its log): no
 message within timeout_s, a wrong message identifier, undecodable or out-of-order datagrams or lost messages
@@ -16,15 +16,16 @@ are survived and counted (link_status). Towards the robot, the safe state is to 
 the socket, the robot's FRI session ends on its side and its own controller holds the arm (docs/control.md).
 
 Joint velocities are estimated from the measured positions on the robot's clock (velocity.JointVelocityEstimate).
-Lateness (answer_late_s): the robot's send time of the message answered, mapped to the local clock by the smallest
-transit seen over the last second, to the sending of the answer; so time spent behind a backlog of datagrams counts.
+Lateness (answer_late_s): from the arrival of the message answered (when the client received it) to the sending of
+the answer. The robot's timestamps are not used for it: what they stamp (the sample or the sending) is the robot's
+choice (the emulator's lead their arrival by 0.2-12 ms on a loaded machine), and a client that falls behind is
+judged by the robot itself, whose connection quality then drops below GOOD: a fault here.
 """
 
 from __future__ import annotations
 
 import math
 import time
-from collections import deque
 from typing import Any
 
 import numpy as np
@@ -43,8 +44,6 @@ from controller.backends.fri.protocol import (
 from controller.backends.fri.velocity import JointVelocityEstimate
 from controller.errors import BackendError
 from controller.robot.description import JOINTS, N_JOINTS, TAU_MAX
-
-_OFFSET_WINDOW_S = 1.0  # the transit minimum is taken over this much of the recent past
 
 
 class FriBackend:
@@ -77,22 +76,18 @@ class FriBackend:
         self._send_period_ms, self._multiplier = send_period_ms, receive_multiplier
         self._dt = send_period_ms * receive_multiplier * 1e-3
         self._connect_timeout_s = float(connect_timeout_s)
-        try:
-            self._client = FriClient(
-                port, robot_host, timeout_s=timeout_s, max_lost=max_lost, max_stale=max_stale,
-                max_undecodable=max_undecodable,
-            )  # fmt: skip
-        except ValueError as exc:
-            raise BackendError(f"FRI client: {exc}") from exc
+        self._client_args: dict[str, Any] = {
+            "robot_host": robot_host, "timeout_s": timeout_s, "max_lost": max_lost, "max_stale": max_stale,
+            "max_undecodable": max_undecodable,
+        }  # fmt: skip
+        self._client = self._new_client(port)  # binds the port now: a port in use fails before the session starts
         self._velocity = JointVelocityEstimate(velocity_cutoff_hz)
         self._msg: MonitoringMessage | None = None  # the message being answered
         self._state: RobotState | None = None
         self._t0: float | None = None  # the robot's time of the first commanding message, s
         self._received_local = 0.0  # perf_counter when the message arrived, s
-        # (local arrival, arrival - robot send time) s, offsets increasing: the front is the window's minimum
-        self._offsets: deque[tuple[float, float]] = deque()
         self._late_s = 0.0
-        self.late_answers = 0  # answers later than half a period after their message was due
+        self.late_answers = 0  # answers sent more than half a period after their message arrived
         self._closed = False
 
     # --- Backend -----------------------------------------------------------------------------------
@@ -155,7 +150,7 @@ class FriBackend:
 
     # --- RobotLink ---------------------------------------------------------------------------------
     def answer_late_s(self) -> float:
-        """How late the last answer went out after its message was due, s (module docstring)."""
+        """How late the last answer went out after its message arrived, s (module docstring)."""
         return self._late_s
 
     def link_status(self) -> dict[str, Any]:
@@ -176,25 +171,28 @@ class FriBackend:
         }
 
     # --- the link ----------------------------------------------------------------------------------
+    def _new_client(self, port: int) -> FriClient:
+        try:
+            return FriClient(port, **self._client_args)
+        except ValueError as exc:
+            raise BackendError(f"FRI client: {exc}") from exc
+
     def _receive(self, timeout_s: float | None = None) -> MonitoringMessage:
         try:
             msg = self._client.receive(timeout_s)
         except FriFault as exc:
             raise BackendError(f"FRI {exc.reason}: {exc}") from exc
-        now = time.perf_counter()
-        self._received_local = now
-        if msg.timestamp_s is not None:  # the smallest transit of the last second maps robot time to ours
-            offset, window = now - msg.timestamp_s, self._offsets
-            while window and window[-1][1] >= offset:
-                window.pop()
-            window.append((now, offset))
-            while window[0][0] < now - _OFFSET_WINDOW_S:
-                window.popleft()
+        self._received_local = time.perf_counter()
         return msg
 
     def _connect(self) -> None:
         """Answer the robot until it commands (COMMANDING_ACTIVE with a GOOD quality), at most connect_timeout_s."""
         deadline = time.monotonic() + self._connect_timeout_s
+        # the messages that queued while the session started (its log, its zones) are stale, and the socket's
+        # buffer may have overflowed: a new socket on the same port starts from the robot's next message
+        port = self._client.port
+        self._client.close()
+        self._client = self._new_client(port)
         while True:
             remaining = deadline - time.monotonic()
             if remaining <= 0.0:
@@ -272,10 +270,5 @@ class FriBackend:
             raise BackendError(f"FRI answer: {exc}") from exc
         if sent is None:
             return
-        now = time.perf_counter()
-        due = self._received_local
-        msg = self._msg
-        if msg is not None and msg.timestamp_s is not None and self._offsets:
-            due = min(due, msg.timestamp_s + self._offsets[0][1])
-        self._late_s = max(0.0, now - due)
+        self._late_s = max(0.0, time.perf_counter() - self._received_local)
         self.late_answers += self._late_s > 0.5 * self._dt
