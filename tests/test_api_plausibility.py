@@ -184,3 +184,21 @@ def test_a_held_angle_outside_the_range_of_motion_is_refused(
     ok = api.post("/api/sessions", json=_session(patient, mode="fixed_ar", mode_ar_deg=-60.0))
     assert ok.status_code == 201, ok.text
     assert json.loads(ok.text)["mode_ar_deg"] == -60.0
+
+
+def test_nonsense_in_the_newer_routes_is_a_422_not_a_500(api: httpx.Client) -> None:
+    """The JSON guard and the id rules hold on routes added since they were written (issue 12, 3.1)."""
+    json_header = {"content-type": "application/json"}
+    cases = [
+        ("PUT", "/api/users/me/password", b'{"current_password": NaN, "new_password": "x"}'),
+        ("PUT", "/api/users/me/password", b'{"current_password": "\\ud800", "new_password": "\\ud800"}'),
+        ("PUT", "/api/sessions/1/threshold", b'{"overall_percent": Infinity}'),
+        ("POST", "/api/sessions", b'{"patient_id": 1, "stiffness": {"k_low_pos": NaN}}'),
+        ("POST", "/api/auth/token", b'{"username": "clinician", "password": 1e999}'),
+    ]
+    for method, path, body in cases:
+        r = api.request(method, path, content=body, headers=json_header)
+        assert r.status_code == 422, (path, r.text)
+    for path in ("/api/patients/%ED%A0%80", "/api/sessions?patient_id=%ED%A0%80", "/api/patients/1/maps/%FF"):
+        assert api.get(path).status_code == 422, path
+    assert api.get("/api/patients/1/zones", params={"threshold": "nan", "activation": "inf"}).status_code == 422
