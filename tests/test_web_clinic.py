@@ -296,3 +296,22 @@ def test_the_patients_page_shows_progress_and_exports_csv(
     text = open(download.value.path(), encoding="utf-8").read()
     assert text.startswith("session_id,date,status") and f"\n{sid}," in text
     assert page.external == [] and page.errors == []
+
+
+def test_reports_open_from_the_dashboard(page: Page, server: ServerProcess, api: httpx.Client) -> None:
+    sid = api.post("/api/sessions", json=BUSY | {"duration_s": 2.0}).json()["id"]
+    assert api.post(f"/api/sessions/{sid}/start").status_code == 200
+    wait_status(api, sid, ENDED, timeout_s=90)
+    open_dashboard(page, server, 1)
+    row = f"#sessions tr[data-session='{sid}']"
+    page.page.wait_for_selector(f"{row} >> text=Report")
+    with page.context.expect_page() as tab:
+        page.page.locator(row).get_by_role("button", name="Report").click()
+    report = tab.value
+    report.wait_for_selector("h1:has-text('session report')", timeout=30000)
+    assert "Signed by clinician" in report.inner_text("footer")
+    assert report.eval_on_selector("h2", "h => getComputedStyle(h).borderBottomStyle") == "solid"  # styled
+    with page.page.expect_download() as download:
+        page.page.locator(row).get_by_role("button", name="PDF").click()
+    assert open(download.value.path(), "rb").read(5) == b"%PDF-"
+    assert page.external == [] and page.errors == []

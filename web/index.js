@@ -249,11 +249,30 @@ async function showProgress() {
     ? `${entries.length} ended session${entries.length === 1 ? "" : "s"}: the range covered, the time guided (by strain ` +
       "zones and at range limits), the peak strain per tendon against the threshold, the guidance events."
     : "No ended session yet: the chart appears after the first one.";
-  $("#progress-csv").hidden = !entries.length;
+  $("#progress-csv").hidden = $("#course-report").hidden = $("#course-pdf").hidden = !entries.length;
 }
 
 $("#progress-csv").onclick = () =>
   downloadFile(`/api/patients/${selected.id}/progress.csv`, `cuffguard-patient-${selected.id}-progress.csv`);
+$("#course-report").onclick = () => openReport(`/api/patients/${selected.id}/report`);
+$("#course-pdf").onclick = () =>
+  downloadFile(`/api/patients/${selected.id}/report?format=pdf`, `cuffguard-patient-${selected.id}-report.pdf`);
+
+/** A report page in a new tab: fetched with the token (a plain link cannot send it), shown from a blob. */
+async function openReport(path) {
+  const tab = window.open("", "_blank"); // opened now, in the click: a popup blocker lets it through
+  let blob;
+  try {
+    blob = await api(path, { blob: true });
+  } catch (e) {
+    if (tab) tab.close();
+    throw e;
+  }
+  const url = URL.createObjectURL(blob);
+  if (tab) tab.location.href = url;
+  else location.href = url;
+  setTimeout(() => URL.revokeObjectURL(url), 60000);
+}
 
 /** Empty every panel that shows one patient's data (summary, zone preview, errors), before another opens. */
 function clearPatientPanels() {
@@ -600,6 +619,12 @@ async function refreshSessions() {
       }
       if (s.status !== "created") {
         actions.append(button("Download log", () => download(s.id)), button("Summary", () => showSummary(s.id)));
+      }
+      if (["finished", "failed", "safe_state"].includes(s.status)) {
+        actions.append(
+          button("Report", () => openReport(`/api/sessions/${s.id}/report`)),
+          button("PDF", () => downloadFile(`/api/sessions/${s.id}/report?format=pdf`, `cuffguard-session-${s.id}-report.pdf`)),
+        );
       }
       named(actions, `session ${s.id}`);
       const tr = row([String(s.id), s.status + (s.reason ? `: ${s.reason}` : ""), s.mode, thresholdText(s.threshold),

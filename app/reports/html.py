@@ -16,6 +16,9 @@ def _environment() -> Environment:
     return Environment(loader=PackageLoader("app.reports", "templates"), autoescape=select_autoescape(["html"]))
 
 
-def render_html(report: ReportContent) -> str:
+def render_html(report: ReportContent, server_url: str = "/") -> str:
+    """The page; server_url (the server's own, ending in /) makes the stylesheet's address absolute, so that the
+    page also shows styled when the dashboard opens it from a blob: URL (whose relative addresses resolve nowhere)."""
     charts = [{"caption": c.caption, "data": base64.b64encode(c.png).decode()} for c in report.charts]
-    return _environment().get_template("report.html").render(report=report, charts=charts)
+    stylesheet = f"{server_url}web/report.css"
+    return _environment().get_template("report.html").render(report=report, charts=charts, stylesheet=stylesheet)

@@ -5,7 +5,7 @@ from __future__ import annotations
 
 from typing import Annotated, Any, Literal
 
-from fastapi import APIRouter, Query, Response
+from fastapi import APIRouter, Query, Request, Response
 from fastapi.concurrency import run_in_threadpool
 
 from app.api.deps import ContextDep, CurrentUser, DbDep, PatientId, PatientReader, SessionId
@@ -27,7 +27,7 @@ Format = Annotated[Literal["html", "pdf"], Query(description="html (printable pa
 RESPONSES: dict[int | str, dict[str, Any]] = {200: {"content": {"text/html": {}, "application/pdf": {}}}}
 
 
-def _respond(report: ReportContent, fmt: str, name: str) -> Response:
+def _respond(report: ReportContent, fmt: str, name: str, server_url: str) -> Response:
     if fmt == "pdf":
         from app.reports.pdf import render_pdf  # ReportLab: loaded on the first PDF
 
@@ -35,12 +35,12 @@ def _respond(report: ReportContent, fmt: str, name: str) -> Response:
         return Response(render_pdf(report), media_type="application/pdf", headers=headers)
     from app.reports.html import render_html
 
-    return Response(render_html(report), media_type="text/html; charset=utf-8")
+    return Response(render_html(report, server_url), media_type="text/html; charset=utf-8")
 
 
 @router.get("/api/sessions/{session_id}/report", response_class=Response, responses=RESPONSES)
 async def session_report(
-    session_id: SessionId, user: CurrentUser, context: ContextDep, db: DbDep, format: Format = "html"
+    session_id: SessionId, user: CurrentUser, context: ContextDep, db: DbDep, request: Request, format: Format = "html"
 ) -> Response:
     """The session's report: the patient, the plan (mode, threshold, stiffness, robot), its figures (time guided
     by zones and at range limits, peak strain per tendon, range covered, torques, safe-state entries) and the
@@ -59,11 +59,14 @@ async def session_report(
         return report.sign(user)
 
     report = await run_in_threadpool(build)
-    return await run_in_threadpool(_respond, report, format, f"cuffguard-session-{row.id}-report")
+    name = f"cuffguard-session-{row.id}-report"
+    return await run_in_threadpool(_respond, report, format, name, str(request.base_url))
 
 
 @router.get("/api/patients/{patient_id}/report", response_class=Response, responses=RESPONSES)
-async def course_report(patient_id: PatientId, user: PatientReader, db: DbDep, format: Format = "html") -> Response:
+async def course_report(
+    patient_id: PatientId, user: PatientReader, db: DbDep, request: Request, format: Format = "html"
+) -> Response:
     """The course of sessions: the patient, one row per ended session, and the progress chart; signed as above."""
     from app.progress_figure import progress_png
 
@@ -82,4 +85,5 @@ async def course_report(patient_id: PatientId, user: PatientReader, db: DbDep, f
         return report.sign(user)
 
     report = await run_in_threadpool(build)
-    return await run_in_threadpool(_respond, report, format, f"cuffguard-patient-{patient_id}-report")
+    name = f"cuffguard-patient-{patient_id}-report"
+    return await run_in_threadpool(_respond, report, format, name, str(request.base_url))
