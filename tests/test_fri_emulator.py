@@ -345,6 +345,9 @@ def test_robot_check_against_the_emulator() -> None:
         text=True,
         cwd=REPO,
     )
+    assert check.stdout is not None
+    out = check.stdout.readline()  # listening: the emulator starts after the check, as at a robot
+    assert "listening on UDP port" in out, out
     emulate = subprocess.run(
         cli("fri", "emulate", "--client", f"127.0.0.1:{port}", "--duration", "4", "--send-period-ms", "5", "--json"),
         capture_output=True,
@@ -352,7 +355,8 @@ def test_robot_check_against_the_emulator() -> None:
         cwd=REPO,
         timeout=120,
     )
-    out, _ = check.communicate(timeout=60)
+    rest, _ = check.communicate(timeout=60)
+    out += rest
     assert check.returncode == 0, out
     assert emulate.returncode == 0, emulate.stderr
     report = json.loads(emulate.stdout)

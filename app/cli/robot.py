@@ -64,7 +64,7 @@ def cmd_robot_check(args: argparse.Namespace) -> int:
     if not (math.isfinite(args.watch) and args.watch >= 0):
         raise UsageError(f"--watch must be >= 0 s, got {args.watch:g}")
     with FriClient(port=args.fri_port, robot_host=args.robot_host, timeout_s=POLL_S, max_lost=1000) as client:
-        print(f"listening on UDP port {client.port} (robot: {args.robot_host or 'any host'}); monitor only")
+        print(f"listening on UDP port {client.port} (robot: {args.robot_host or 'any host'}); monitor only", flush=True)
         start = time.monotonic()
         first: MonitoringMessage | None = None
         first_at = start
