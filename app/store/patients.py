@@ -5,7 +5,7 @@ from __future__ import annotations
 from typing import Any
 
 from pydantic import ValidationError
-from sqlalchemy import select
+from sqlalchemy import select, update
 from sqlalchemy.orm import Session
 
 from app.core.errors import Conflict, InvalidInput, NotFound
@@ -83,7 +83,13 @@ def set_archived(db: Session, patient_id: int, archived: bool) -> Patient:
 
 
 def set_threshold(db: Session, patient_id: int, value: ThresholdBase, by: str, reason: str) -> Patient:
+    """A new threshold, with its history entry (old -> new). Concurrent changes of one patient are serialised:
+    the no-op UPDATE first takes SQLite's write lock (others wait, busy_timeout), and the current threshold is
+    read only then, so every entry's old is the previous entry's new (50 concurrent changes broke that chain
+    when the read came first)."""
+    db.execute(update(Patient).where(Patient.id == patient_id).values(updated_at=Patient.updated_at))
     patient = get_active_patient(db, patient_id)
+    db.refresh(patient)
     _record_threshold(db, patient, value, by, reason)
     db.commit()
     return patient
