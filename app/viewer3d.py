@@ -149,6 +149,10 @@ class StrainSphereViewer:
         import viser  # its web client and asyncio server: loaded only when the view is on
 
         self._server = viser.ViserServer(host=self._host, port=self._port, label="cuffguard", verbose=False)
+        # for the patient: dark (the white arm shows), no logo, share button or open control panel (the legend is
+        # the patient view's, beside the frame)
+        self._server.gui.configure_theme(control_layout="collapsible", control_width="small", dark_mode=True,
+                                         show_logo=False, show_share_button=False)  # fmt: skip
         scene = self._server.scene
         scene.set_up_direction("+z")
         scene.add_grid("/floor", width=2.0, height=2.0, cell_size=0.1)
