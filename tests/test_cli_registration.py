@@ -36,6 +36,20 @@ def test_register_accepts_a_good_fit_into_the_profile(tmp_path: Path, capsys: py
     assert {k: v for k, v in after.items() if k != "p_base_shoulder_m"} == {
         k: v for k, v in before.items() if k != "p_base_shoulder_m"
     }
+    # the same log fitted again (as after a session on the robot): the same centre
+    again = tmp_path / "again.json"
+    shutil.copy(DEMO / "patient.json", again)
+    assert main(["robot", "register", "--from-log", str(tmp_path / "r.mcap"), "--accept-into", str(again)]) == 0
+    assert json.loads(again.read_text())["p_base_shoulder_m"] == json.loads(target.read_text())["p_base_shoulder_m"]
+
+
+def test_register_from_a_log_that_is_no_registration(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    log = tmp_path / "guided.mcap"
+    args = ["session", "run", "--scenario", "passive", "--duration", "0.5", "--rate", "200", "--fast", "--quiet",
+            "--log", str(log)]  # fmt: skip
+    assert main(args) == 0
+    assert main(["robot", "register", "--from-log", str(log)]) == 2
+    assert "is no registration log" in capsys.readouterr().err
 
 
 def test_register_without_motion_accepts_nothing(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:

@@ -7,7 +7,8 @@ residual and a verdict. `--accept-into PROFILE.json` writes the centre (and with
 into that profile when the verdict is good; the file keeps its other fields and gains a `shoulder_registration`
 record (when, the log, the figures, the previous values). On the MuJoCo stand-in the simulated patient sweeps
 the arm (scenario `registration`); `--sim-offset` seats them away from the profile's shoulder, so that the fit
-has something to find.
+has something to find. `--from-log LOG` fits a registration that ran already, on any backend (on the robot:
+`cuffguard session run --backend fri --mode transparent ...`), instead of running one.
 """
 
 from __future__ import annotations
@@ -66,16 +67,11 @@ def accept_into(path: Path, profile: dict[str, Any], reg: dict[str, Any], log: P
     return record
 
 
-def cmd_robot_register(args: argparse.Namespace) -> int:
+def _run_stand_in(args: argparse.Namespace, profile: dict[str, Any], folder: Path) -> tuple[Path, Any, np.ndarray]:
+    """Run the transparent session on the stand-in: (its log, its outcome, the simulated shoulder (3,) m)."""
     from controller.backends import MujocoBackend
-    from controller.control.log_reader import read_log, summarize
-    from controller.control.registration_summary import describe
     from controller.control.session import run_session
 
-    profile, folder = load_profile(args.profile)
-    target = _accept_target(args.accept_into) if args.accept_into is not None else None
-    if args.accept_length and target is None:
-        raise UsageError("--accept-length needs --accept-into PROFILE.json")
     name = str(profile.get("id", args.profile))
     log: Path = args.log or Path(f"registration-{name}-{datetime.now(UTC).strftime('%Y%m%dT%H%M%SZ')}.mcap")
     if log.exists():
@@ -98,30 +94,50 @@ def cmd_robot_register(args: argparse.Namespace) -> int:
     except ValidationError as exc:
         first = exc.errors()[0]
         raise UsageError(f"{'.'.join(map(str, first['loc']))}: {first['msg']}") from exc
-    offset = np.array(args.sim_offset, dtype=float)
     p = config.patient
+    shoulder = np.array(p.p_base_shoulder_m) + np.array(args.sim_offset, dtype=float)
     backend = MujocoBackend(  # the simulated patient sits at the profile's shoulder + offset
-        p.R_base_shoulder, np.array(p.p_base_shoulder_m) + offset, p.upper_arm_length_m, p.body_mass_kg,
-        args.scenario, config.rate_hz, realtime=config.realtime, seed=args.seed,
+        p.R_base_shoulder, shoulder, p.upper_arm_length_m, p.body_mass_kg, args.scenario, config.rate_hz,
+        realtime=config.realtime, seed=args.seed,
     )  # fmt: skip
     if not args.quiet:
         print(f"registration: transparent session of {args.duration:g} s (the robot does not guide); log {log}")
-    outcome = run_session(config, backend=backend, handle_signals=True)
-    reg = summarize(read_log(log))["registration"]
-    if args.json:
-        print(json.dumps({"outcome": outcome._asdict(), "registration": reg}, indent=2))
+    return log, run_session(config, backend=backend, handle_signals=True), shoulder
+
+
+def cmd_robot_register(args: argparse.Namespace) -> int:
+    from controller.control.log_reader import read_log, summarize
+    from controller.control.registration_summary import describe
+
+    profile, folder = load_profile(args.profile)
+    target = _accept_target(args.accept_into) if args.accept_into is not None else None
+    if args.accept_length and target is None:
+        raise UsageError("--accept-length needs --accept-into PROFILE.json")
+    simulated: np.ndarray | None = None
+    if args.from_log is not None:  # a registration that ran already (any backend: cuffguard session run --mode ...)
+        log = args.from_log
+        summary = summarize(read_log(log))
+        if "registration" not in summary:
+            raise UsageError(f"{log} is no registration log: its session's mode is not transparent")
+        safe, reason = bool(summary["safe_state_entries"]), summary["stop_reason"] or "(not closed)"
+        ticks = summary["ticks"]
     else:
-        print(f"session ended ({outcome.reason}{', SAFE STATE' if outcome.safe_state else ''}), {outcome.ticks} ticks")
+        log, outcome, simulated = _run_stand_in(args, profile, folder)
+        summary = summarize(read_log(log))
+        safe, reason, ticks = outcome.safe_state, outcome.reason, outcome.ticks
+    reg = summary["registration"]
+    if args.json:
+        outcome_json = {"reason": reason, "safe_state": safe, "ticks": ticks, "log": str(log)}
+        print(json.dumps({"outcome": outcome_json, "registration": reg}, indent=2))
+    else:
+        print(f"session {'of ' + str(log) + ' ' if args.from_log else ''}ended ({reason}"
+              f"{', SAFE STATE' if safe else ''}), {ticks} ticks")  # fmt: skip
         print("\n".join(describe(reg)))
-        if offset.any():
-            error = (
-                np.linalg.norm(np.array(reg["fit"]["centre_m"]) - backend.shoulder.p_base_shoulder)
-                if reg["fit"]
-                else None
-            )
-            print(f"  (stand-in: the simulated shoulder is at profile + {offset.tolist()} m"
-                  + (f"; the fit is {1000 * error:.2f} mm from it)" if error is not None else ")"))  # fmt: skip
-    if outcome.safe_state:
+        if simulated is not None and np.any(args.sim_offset) and reg["fit"]:
+            error = float(np.linalg.norm(np.array(reg["fit"]["centre_m"]) - simulated))
+            print(f"  (stand-in: the simulated shoulder is at the profile's + {list(args.sim_offset)} m; the fit is "
+                  f"{1000 * error:.2f} mm from it)")  # fmt: skip
+    if safe:
         return EXIT_SAFE_STATE
     if reg["fit"] is None or reg["fit"]["verdict"] != "good":
         if target is not None:
@@ -147,6 +163,13 @@ def add_register_command(robot_sub: argparse._SubParsersAction[argparse.Argument
     reg.add_argument("--accept-into", type=Path, help="write the centre into this patient.json when the fit is good")
     reg.add_argument("--accept-length", action="store_true", help="with --accept-into: also the upper-arm length")
     reg.add_argument("--log", type=Path, help="the MCAP log (default registration-PROFILE-TIME.mcap, must not exist)")
+    reg.add_argument(
+        "--from-log",
+        type=Path,
+        metavar="LOG",
+        help="run no session: fit this registration log (a session in mode transparent on any backend, e.g. "
+        "`cuffguard session run --backend fri --mode transparent`); the session flags are then unused",
+    )
     reg.add_argument("--maps", type=Path, help="strain-map file (default: the profile's strainmaps.npz)")
     reg.add_argument("--scenario", choices=SCENARIOS, default="registration",
                      help="the simulated patient (default registration: a therapist sweeping the arm)")  # fmt: skip
