@@ -51,6 +51,7 @@ from controller.control import telemetry
 from controller.control.channel import new_key
 from controller.control.config import PatientPlacement, SessionConfig
 from controller.control.law import SafetyController
+from controller.control.log_precision import DECIMALS
 from controller.control.log_reader import read_log
 from controller.control.session import build_controller, make_backend, run_session
 from controller.control.telemetry import TelemetryPublisher
@@ -401,7 +402,9 @@ def test_the_safe_state_carries_the_arms_weight_and_does_not_let_it_sag(held_pas
 
 
 def test_while_safe_the_command_is_exactly_the_arms_weight(held_passive: tuple[Any, Any]) -> None:
-    """Running, at a safe pose: zero impedance wrench, and tau = J^T (F_g, M_g) with F_g the de Leva weight."""
+    """Running, at a safe pose: zero impedance wrench, and the command's wrench at the arm frame is exactly the
+    arm's weight (F_g the de Leva weight): tau = J^T (F_g, M_g) + tau_ns, where the null-space torque tau_ns does
+    no work in task space (controller.control.null_space), so Lambda J M^-1 tau = (F_g, M_g)."""
     _, log = held_passive
     n = len(log.messages["/wrench"])
     force = log.field("/wrench", "force")
@@ -411,9 +414,15 @@ def test_while_safe_the_command_is_exactly_the_arms_weight(held_passive: tuple[A
     q, tau = log.field("/joint_state", "q")[:n], log.field("/joint_state", "tau_cmd")[:n]
     settled = slice(250, n)  # after the guard's start ramp (0.1 s) and the sag it lets happen
     assert np.abs(force[settled]).max() == 0.0
-    expected = np.array([ROBOT.arm_jacobian(a).T @ np.concatenate((f, m))
-                         for a, f, m in zip(q[settled], F_g[settled], M_g[settled], strict=True)])  # fmt: skip
-    assert np.abs(tau[settled] - expected).max() < 1e-9
+    # to the log's precision (controller.control.log_precision): half a step of tau_cmd through Lambda J M^-1, and
+    # half a step of F_g, M_g; a missing or wrong weight is off by up to the whole 36 N
+    tau_step = 0.5 * 10.0 ** -DECIMALS["/joint_state"]["tau_cmd"]
+    wrench_step = 0.5 * 10.0 ** -min(DECIMALS["/wrench"]["gravity_force"], DECIMALS["/wrench"]["gravity_torque"])
+    for x, t, f, m in zip(q[settled], tau[settled], F_g[settled], M_g[settled], strict=True):
+        J, Minv = ROBOT.arm_jacobian(x), ROBOT.mass_inverse(x)
+        to_wrench = np.linalg.solve(J @ Minv @ J.T, J @ Minv)  # (6, 7): Lambda J M^-1
+        bound = np.abs(to_wrench).sum(axis=1) * tau_step + wrench_step + 1e-9
+        assert (np.abs(to_wrench @ t - np.concatenate((f, m))) <= bound).all()
     p = arm_positions(q[settled])
     assert np.linalg.norm(p - p[0], axis=1).max() < 0.1 * uncompensated_sag_m(q[250])  # the arm stays put
 

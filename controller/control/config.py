@@ -17,6 +17,7 @@ from pydantic import BaseModel, ConfigDict, Field, field_validator, model_valida
 from controller.body_size import BodyMass, UpperArmLength
 from controller.control.backend_options import BackendOptions, FriOptions, MujocoOptions
 from controller.control.modes import ExerciseMode, ModeName
+from controller.control.null_space import NullSpaceConfig
 from controller.safety import RangeOfMotion
 from controller.zones import ZoneMethod
 
@@ -88,6 +89,8 @@ class SessionConfig(BaseModel):
     torque_limit_fraction: Annotated[float, Field(gt=0, le=1.0)] = 0.5  # of the rated joint torques
     dtau_max_nm_s: Annotated[float, Field(gt=0, le=5000)] = 500.0  # joint-torque rate limit
     offset_rate_deg_s: Annotated[float, Field(gt=0, le=1000)] = 60.0  # guiding-offset rate limit
+    # the arm's self-motion: posture, damping, joint-limit and singularity avoidance (controller.control.null_space)
+    null_space: NullSpaceConfig = NullSpaceConfig()
     # the robot: the MuJoCo stand-in (scenario, seed) or a real one over FRI (controller.control.backend_options)
     backend: BackendOptions = MujocoOptions()
     duration_s: Annotated[float, Field(gt=0, le=4 * 3600)] = 30.0

@@ -9,7 +9,9 @@ Every tick (thesis II.B-C):
         (finite difference relative to the arm's, low-passed over twist_filter_s, 20 ms)
     F_imp = K (x_r - x_a) + D (xdot_r - xdot_a), K high when unsafe on either adjacent map (ramped between
         the profiles over stiffness_ramp_s, 0.1 s, so a zone entry or exit does not step the torque), saturated
-    tau = J^T (F_imp + F_g), F_g the arm's gravity compensation
+    tau = J^T (F_imp + F_g) + tau_ns, F_g the arm's gravity compensation, tau_ns the null-space torque
+        (controller.control.null_space: posture, damping, joint limits and singularities, dynamically
+        consistent, so it does no work in task space)
     tau -> CommandGuard (finite, saturated, rate-limited, within rated torques)
 The command is on top of the robot's own gravity and dynamics compensation (KUKA FRI torque mode; the MuJoCo
 backend does the same).
@@ -34,6 +36,7 @@ import numpy as np
 
 from controller.control.guard import CommandGuard
 from controller.control.modes import ExerciseMode
+from controller.control.null_space import NullSpaceController
 from controller.control.strain_probe import StrainProbe
 from controller.impedance import ImpedanceLaw, Wrench
 from controller.rotations import log_so3
@@ -69,12 +72,14 @@ class TickResult(NamedTuple):
     M_g: np.ndarray  # (3,) Nm
     saturated: bool  # the wrench or the joint command was saturated
     rate_limited: bool
+    tau_null: np.ndarray  # (7,) Nm null-space torque in tau_cmd (before the guard), zeros without one
 
 
 class SafetyController:
     """The control law of a session. dt: control period (s). The guiding offset's smoothing: time constant
     (s), largest speed (deg/s) and acceleration (deg/s^2) per angle; stiffness_ramp_s: time to move between
-    the stiffness profiles; twist_filter_s: low-pass time constant of the reference twist."""
+    the stiffness profiles; twist_filter_s: low-pass time constant of the reference twist; null_space: the
+    torque that holds the arm's self-motion (None: none)."""
 
     def __init__(
         self,
@@ -93,6 +98,7 @@ class SafetyController:
         stiffness_ramp_s: float = 0.1,
         twist_filter_s: float = 0.02,
         swap_s: float = 1.0,
+        null_space: NullSpaceController | None = None,
     ) -> None:
         self.robot = robot
         self.shoulder = shoulder
@@ -103,6 +109,7 @@ class SafetyController:
         self.mode = mode.checked()
         self.dt = float(dt)
         self.arm_gravity = arm_gravity
+        self.null_space = null_space
         self.offset_rate = float(offset_rate_deg_s)
         self.offset_dv = float(offset_accel_deg_s2) * self.dt  # deg/s per tick
         self.offset_tau = max(float(offset_time_constant_s), self.dt)
@@ -159,6 +166,8 @@ class SafetyController:
         self.field.reset()
         self._old_field = None
         self.guard.reset()
+        if self.null_space is not None:
+            self.null_space.reset()
 
     def tick(self, q: np.ndarray, dq: np.ndarray) -> TickResult:
         R_act, p_act = self.robot.arm_pose(q)
@@ -209,7 +218,8 @@ class SafetyController:
         else:
             F_g, M_g = np.zeros(3), np.zeros(3)
         F = np.concatenate((wrench.F_base + F_g, wrench.M_base + M_g))
-        command = self.guard(J.T @ F)
+        tau_null = self.null_space(q, dq, J).tau if self.null_space is not None else np.zeros(7)
+        command = self.guard(J.T @ F + tau_null)
         return TickResult(
             tau_cmd=command.tau,
             alpha=alpha,
@@ -225,4 +235,5 @@ class SafetyController:
             M_g=np.asarray(M_g, dtype=float),
             saturated=wrench.saturated or command.saturated,
             rate_limited=command.rate_limited,
+            tau_null=tau_null,
         )

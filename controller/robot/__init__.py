@@ -5,7 +5,7 @@
     brace        BraceMount: T_flange_arm and the brace inertia; DEFAULT_BRACE
     urdf         urdf_xml(): the generated URDF (shipped as iiwa7_brace.urdf)
     mjcf         robot_body_xml(), robot_actuator_xml(), robot_mjcf(): the same robot for MuJoCo
-    model        RobotModel: arm_pose, arm_jacobian, gravity, mass, coriolis, nonlinear, ik
+    model        RobotModel: arm_pose, arm_jacobian, gravity, mass, mass_inverse, coriolis, nonlinear, ik
     ik           solve_ik (damped least squares), IkOptions
 """
 

@@ -98,6 +98,12 @@ class RobotModel:
         M = pin.crba(self._model, self._dyn, finite_vector(q, N_JOINTS, "q", RobotError))
         return np.triu(M) + np.triu(M, 1).T
 
+    def mass_inverse(self, q: object) -> np.ndarray:
+        """(7, 7) M(q)^-1, 1 / (kg m^2) (symmetric), by Pinocchio's ABA-based algorithm (about 2 us, a tenth
+        of crba + inversion): the null-space projector (controller.control.null_space) needs it every tick."""
+        Minv = pin.computeMinverse(self._model, self._dyn, finite_vector(q, N_JOINTS, "q", RobotError))
+        return np.triu(Minv) + np.triu(Minv, 1).T
+
     def coriolis(self, q: object, dq: object) -> np.ndarray:
         """(7, 7) Coriolis and centrifugal matrix C(q, dq): C dq in Nm, with M_dot - 2C skew-symmetric."""
         return pin.computeCoriolisMatrix(

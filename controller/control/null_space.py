@@ -1,0 +1,186 @@
+"""Null-space control of the 7-joint arm under the 6-D task: posture, damping, joint-limit and singularity
+avoidance, with torques that do no work in task space.
+
+The task (the arm frame's pose, 6-D) leaves one joint-space direction free: the self-motion of the iiwa's
+elbow about the shoulder-wrist line. Nothing held it before, and the patient's moves drove it (joint 3 at twice
+its rated speed with joint 5 at its limit in the `explore` scenario). Every tick:
+
+    tau_0  = K (q_p - q) - D dq + tau_limits(q) + tau_manip(q)        joint space, Nm
+    tau_ns = N^T tau_0,   N^T = I - J^T Lambda J M^-1,   Lambda = (J M^-1 J^T)^-1
+
+- posture q_p: configured, or the joint configuration at the first tick after reset() (the session's start);
+- tau_limits: a spring from `limit_margin_deg` before each position limit, growing towards the limit
+  (limit_stiffness (margin - distance), pushing away), zero elsewhere;
+- tau_manip: the gradient of the potential 1/2 k (ln(w_0 / w))^2 while the manipulability
+  w = sqrt(det(J J^T)) is below w_0 (zero above): it steers the self-motion away from singular configurations
+  (joints 2 or 6 near 0, where two axes align). The gradient of ln w is exact (log_manipulability_gradient);
+- the projector is Khatib's dynamically consistent one: J M^-1 N^T = 0, so tau_ns gives the arm frame no
+  acceleration and the patient in the brace feels none of it. The static projector I - J^T (J^+)^T only rules out
+  a force at rest: its torque still accelerates the arm frame through the robot's inertia, felt as a push
+  whenever the posture or the damping acts. Cost: M^-1 (Pinocchio, about 2 us) and one 6x6 eigendecomposition;
+- near a task singularity Lambda is inverted with damping: the eigenvalues mu of J M^-1 J^T (inverse effective
+  masses, 1/kg and 1/(kg m^2)) become mu / (mu^2 + lambda^2), lambda^2 = lambda_max^2 (1 - (mu_min / eps)^2)
+  when mu_min < eps and 0 otherwise, so the projector is exact away from singularities and bounded at them;
+- tau_ns is scaled as a whole (direction kept, so still no work in task space) to at most torque_max_nm on any
+  joint; the command guard's limits then apply to the sum of task and null-space torques as before.
+
+A non-finite value raises NullSpaceError (a ControllerError: the control process enters its safe state).
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Annotated, NamedTuple, Protocol
+
+import numpy as np
+from pydantic import BaseModel, ConfigDict, Field, model_validator
+
+from controller.errors import ControllerError
+from controller.robot.description import N_JOINTS, Q_LOWER, Q_UPPER
+
+Finite = Annotated[float, Field(allow_inf_nan=False)]
+JointVector = tuple[Finite, Finite, Finite, Finite, Finite, Finite, Finite]
+
+
+class NullSpaceError(ControllerError, ValueError):
+    """A null-space input or result is not finite, or its shapes do not match."""
+
+
+class NullSpaceConfig(BaseModel):
+    """The null-space law's parameters (SessionConfig.null_space). Joint-space gains apply to every joint."""
+
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+    enabled: bool = True  # False: no null-space torque at all (the law as it was before, for comparison)
+    posture_deg: JointVector | None = None  # (7,) deg within the joint limits; None: the session's start
+    stiffness_nm_rad: Annotated[float, Field(ge=0, le=100)] = 10.0  # posture
+    damping_nm_s_rad: Annotated[float, Field(ge=0, le=50)] = 5.0
+    limit_margin_deg: Annotated[float, Field(gt=0, le=45)] = 15.0  # band before each limit where the spring acts
+    limit_stiffness_nm_rad: Annotated[float, Field(ge=0, le=500)] = 40.0
+    manipulability_min: Annotated[float, Field(gt=0, le=1)] = 0.02  # w_0 (mixed units: m^3 rad^3 per ...)
+    manipulability_gain_nm: Annotated[float, Field(ge=0, le=50)] = 2.0  # k
+    mobility_min: Annotated[float, Field(gt=0, le=10)] = 0.002  # eps: smallest eigenvalue of J M^-1 J^T undamped
+    damping_max: Annotated[float, Field(gt=0, le=10)] = 0.002  # lambda_max, same units as the eigenvalues
+    torque_max_nm: Annotated[float, Field(gt=0, le=40)] = 10.0  # largest null-space torque on any joint
+
+    @model_validator(mode="after")
+    def _posture_within_limits(self) -> NullSpaceConfig:
+        if self.posture_deg is not None:
+            q = np.radians(self.posture_deg)
+            bad = np.flatnonzero((q <= Q_LOWER) | (q >= Q_UPPER))
+            if bad.size:
+                i = int(bad[0])
+                raise ValueError(
+                    f"posture_deg[{i}] = {self.posture_deg[i]} deg is outside the limits of joint A{i + 1}: "
+                    f"({math.degrees(Q_LOWER[i]):.0f}, {math.degrees(Q_UPPER[i]):.0f}) deg"
+                )
+        return self
+
+
+class JointDynamics(Protocol):
+    """What the null-space law needs of the robot model: M(q)^-1."""
+
+    def mass_inverse(self, q: np.ndarray) -> np.ndarray: ...
+
+
+class NullSpaceTorque(NamedTuple):
+    """One tick: tau (7,) Nm, the projected and capped null-space torque; manipulability w = sqrt(det(J J^T));
+    limit_distance_rad: the smallest distance of any joint to its position limit; scaled: capped this tick."""
+
+    tau: np.ndarray
+    manipulability: float
+    limit_distance_rad: float
+    scaled: bool
+
+
+_ROLL_1, _ROLL_2 = [1, 2, 0], [2, 0, 1]
+
+
+def _cross_columns(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Column-wise cross products of (3, m) arrays (np.cross on rows costs several times more for 7 to 21)."""
+    return a[_ROLL_1] * b[_ROLL_2] - a[_ROLL_2] * b[_ROLL_1]
+
+
+def log_manipulability_gradient(J: np.ndarray, regularisation: float = 1e-9) -> tuple[float, np.ndarray]:
+    """(w, d ln w / dq (n,) 1/rad) for w = sqrt(det(J J^T)), J (6, n) the geometric Jacobian [v; w] of a point
+    on the last link of a chain of revolute joints, in a world-aligned frame (Pinocchio's LOCAL_WORLD_ALIGNED).
+
+    d ln w / dq_i = <dJ/dq_i, P>, P = (J J^T)^-1 J, and the columns' derivatives follow from J alone: for
+    i <= j, dv_j/dq_i = w_i x v_j and dw_j/dq_i = w_i x w_j; for i > j, dv_j/dq_i = w_j x v_i, dw_j/dq_i = 0.
+    So grad_i = w_i . sum_{j >= i} (v_j x Pv_j + w_j x Pw_j) + v_i . sum_{j < i} (Pv_j x w_j), O(n).
+    `regularisation` is added to J J^T's diagonal before it is inverted (a bounded gradient at a singularity).
+    """
+    n = J.shape[1]
+    JJt = J @ J.T
+    w = math.sqrt(max(float(np.linalg.det(JJt)), 0.0))
+    P = np.linalg.solve(JJt + regularisation * np.eye(6), J)  # (6, n)
+    v, z = J[:3], J[3:]  # (3, n) each
+    c = _cross_columns(np.concatenate((v, z, P[:3]), axis=1), np.concatenate((P[:3], P[3:], z), axis=1))
+    a, b = c[:, :n] + c[:, n : 2 * n], c[:, 2 * n :]  # (3, n): v_j x Pv_j + w_j x Pw_j, Pv_j x w_j
+    suffix = np.cumsum(a[:, ::-1], axis=1)[:, ::-1]  # sum_{j >= i} a_j
+    prefix = np.cumsum(b, axis=1) - b  # sum_{j < i} b_j
+    return w, (z * suffix).sum(axis=0) + (v * prefix).sum(axis=0)
+
+
+def joint_limit_torque(q: np.ndarray, lower: np.ndarray, upper: np.ndarray, margin: float, k: float) -> np.ndarray:
+    """(n,) Nm: k (margin - d) away from a limit at distance d < margin (rad), zero farther than margin."""
+    return k * (np.maximum(margin - (q - lower), 0.0) - np.maximum(margin - (upper - q), 0.0))
+
+
+def dynamically_consistent_projection(
+    tau0: np.ndarray, J: np.ndarray, Minv: np.ndarray, mobility_min: float, damping_max: float
+) -> np.ndarray:
+    """N^T tau0 = tau0 - J^T Lambda J M^-1 tau0 (n,), Lambda the damped inverse of J M^-1 J^T (module
+    docstring). Exact (J M^-1 N^T tau0 = 0 to rounding) while every eigenvalue of J M^-1 J^T is >= mobility_min."""
+    JMinv = J @ Minv  # (6, n)
+    mu, U = np.linalg.eigh(JMinv @ J.T)  # ascending
+    mu_min = float(mu[0])
+    lam2 = damping_max**2 * (1.0 - (mu_min / mobility_min) ** 2) if mu_min < mobility_min else 0.0
+    inv_mu = mu / (mu * mu + lam2) if lam2 > 0.0 else 1.0 / mu
+    x = U.T @ (JMinv @ tau0)
+    return tau0 - J.T @ (U @ (inv_mu * x))
+
+
+class NullSpaceController:
+    """The null-space torque of each tick (module docstring). dynamics: M(q)^-1; config: NullSpaceConfig."""
+
+    def __init__(self, dynamics: JointDynamics, config: NullSpaceConfig | None = None) -> None:
+        self.dynamics = dynamics
+        self.config = c = config or NullSpaceConfig()
+        self.margin = math.radians(c.limit_margin_deg)
+        self._configured = None if c.posture_deg is None else np.radians(np.array(c.posture_deg, dtype=float))
+        self._posture: np.ndarray | None = self._configured
+
+    @property
+    def posture(self) -> np.ndarray | None:
+        """(7,) rad: the posture held in the null space (None until the first tick when not configured)."""
+        return None if self._posture is None else self._posture.copy()
+
+    def reset(self) -> None:
+        """A new session: the posture is the configured one, or the next tick's joint configuration."""
+        self._posture = self._configured
+
+    def __call__(self, q: np.ndarray, dq: np.ndarray, J: np.ndarray) -> NullSpaceTorque:
+        """The null-space torque at joint positions q (7,) rad, velocities dq (7,) rad/s, task Jacobian J (6, 7)."""
+        c = self.config
+        if q.shape != (N_JOINTS,) or dq.shape != (N_JOINTS,) or J.shape != (6, N_JOINTS):
+            raise NullSpaceError(
+                f"q, dq must be ({N_JOINTS},) and J (6, {N_JOINTS}), got {q.shape}, {dq.shape}, {J.shape}"
+            )
+        if self._posture is None:
+            self._posture = q.copy()
+        tau0 = c.stiffness_nm_rad * (self._posture - q) - c.damping_nm_s_rad * dq
+        tau0 += joint_limit_torque(q, Q_LOWER, Q_UPPER, self.margin, c.limit_stiffness_nm_rad)
+        w = math.sqrt(max(float(np.linalg.det(J @ J.T)), 0.0))
+        if w < c.manipulability_min:  # the gradient (about 30 us) only where the potential acts
+            w, grad_ln_w = log_manipulability_gradient(J)
+            tau0 += c.manipulability_gain_nm * math.log(c.manipulability_min / max(w, 1e-12)) * grad_ln_w
+        tau = dynamically_consistent_projection(tau0, J, self.dynamics.mass_inverse(q), c.mobility_min, c.damping_max)
+        peak = float(np.abs(tau).max())
+        if not math.isfinite(peak):
+            raise NullSpaceError(f"null-space torque not finite at q = {q.tolist()} rad")
+        scaled = peak > c.torque_max_nm
+        if scaled:
+            tau *= c.torque_max_nm / peak
+        distance = float(min((q - Q_LOWER).min(), (Q_UPPER - q).min()))
+        return NullSpaceTorque(tau, w, distance, scaled)
