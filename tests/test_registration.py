@@ -171,3 +171,13 @@ def test_thinning_keeps_one_point_per_spacing_in_order() -> None:
     path[:, 0] = np.linspace(0.0, 0.1, 1000)  # 10 cm in 0.1 mm steps
     kept = thin_path(path, 0.002)
     assert len(kept) == 50 and np.all(np.diff(kept[:, 0]) >= 0.002 - 1e-12)
+
+
+@pytest.mark.parametrize(("half_angle", "expected"), [(180.0, math.sqrt(3.0)), (90.0, math.sqrt(12.0))])
+def test_the_amplification_matches_its_closed_form(half_angle: float, expected: float) -> None:
+    """For directions uniform on the whole sphere J^T J / n = diag(1/3, 1/3, 1/3, 1), so the centre block of its
+    inverse is 3 I; on a hemisphere about z the (c_z, r) block [[1/3, 1/2], [1/2, 1]] has the inverse's c_z entry
+    12. A point error of 1 mm that follows the pose can move the centre by sqrt(3) and sqrt(12) mm."""
+    rng = np.random.default_rng(8)
+    p = cap_points(rng, np.array([0.0, 0.9, 0.8]), 0.3, np.array([0.0, 0.0, 1.0]), half_angle, 200_000)
+    assert fit_sphere(p, min_spacing_m=0.0).amplification == pytest.approx(expected, rel=0.02)
