@@ -41,6 +41,7 @@ def backend_from_args(args: argparse.Namespace) -> MujocoOptions | FriOptions:
             port=args.fri_port,
             robot_host=args.robot_host,
             send_period_ms=args.send_period_ms,
+            timeout_periods=args.fri_timeout_periods,
             connect_timeout_s=args.connect_timeout,
         )
     fri_flags = [f for f, v in (("--robot-host", args.robot_host), ("--fri-port", args.fri_port)) if v is not None]
@@ -148,6 +149,12 @@ def add_commands(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> No
         type=int,
         default=2,
         help="fri: the send period the robot application is set to, ms, 1..5 (default 2: 500 Hz)",
+    )
+    run.add_argument(
+        "--fri-timeout-periods",
+        type=int,
+        default=5,
+        help="fri: no message for this many send periods is a fault (the safe state), 2..100 (default 5)",
     )
     run.add_argument(
         "--connect-timeout",

@@ -242,11 +242,12 @@ class FriBackend:
             raise BackendError(f"FRI safety_state: the robot reports {msg.safety_state.name} (a safety stop)")
 
     def _check_commanding(self, msg: MonitoringMessage) -> None:
-        if msg.session_state != SessionState.COMMANDING_ACTIVE:
-            raise BackendError(f"FRI session_state: the robot left COMMANDING_ACTIVE for {msg.session_state.name}")
+        """The cause first: a safety stop, then the quality (either ends commanding on the robot), then the state."""
+        self._check_safety(msg)
         if msg.quality < ConnectionQuality.GOOD:
             raise BackendError(f"FRI quality: the connection quality fell to {msg.quality.name} (below GOOD)")
-        self._check_safety(msg)
+        if msg.session_state != SessionState.COMMANDING_ACTIVE:
+            raise BackendError(f"FRI session_state: the robot left COMMANDING_ACTIVE for {msg.session_state.name}")
         if msg.client_command_mode != ClientCommandMode.TORQUE:
             raise BackendError("FRI setup: the robot left torque command mode")
 
