@@ -206,6 +206,7 @@ def main(argv: list[str] | None = None) -> int:
         ("protobuf floats + scene", True, False, Z, 0.25, "float"),
         ("JSON rounded + scene, lz4", True, True, L, 0.25, ""),
         ("JSON rounded + scene, no compression", True, True, N, 0.25, ""),
+        ("JSON rounded + scene, flush 0.5 s", True, True, Z, 0.5, ""),
         ("JSON rounded + scene, flush 1 s", True, True, Z, 1.0, ""),
     ]
     print(f"{'variant':42s} {'MB/s':>6s} {'chunks':>7s} {'msg idx':>8s} {'rest':>6s}  (MB/s)")

@@ -80,10 +80,8 @@ def test_session_runs_and_logs_every_tick(exp3: tuple[Any, Any]) -> None:
     assert not log.truncated
     n = len(log.messages["/shoulder/angles"])
     assert n >= 12.0 * 500 - 2
-    for topic in ("/strain", "/safety", "/wrench", "/shoulder/torques"):
+    for topic in ("/arm/actual", "/arm/reference", "/strain", "/safety", "/wrench", "/shoulder/torques"):
         assert len(log.messages[topic]) == n, topic
-    for topic in ("/arm/actual", "/arm/reference"):  # the 3D scene's poses (foxglove.PoseInFrame), at 50 Hz
-        assert abs(len(log.messages[topic]) - n / 10) <= 2, topic
     assert len(log.messages["/joint_state"]) > n  # the final hold logs joints only
     assert log.metadata["session"]["maps_sha256"]
     assert "zones-v1.json" in log.attachments and "config.json" in log.attachments
@@ -148,7 +146,7 @@ def test_torques_change_smoothly(on_reference: tuple[Any, Any]) -> None:
     tau = log.field("/shoulder/torques", "tau")
     assert np.max(np.abs(np.diff(tau, axis=0))) < 0.3  # Nm per 2 ms tick (measured: 0.05 to 0.12)
     joint = log.field("/joint_state", "tau_cmd")
-    assert np.max(np.abs(np.diff(joint, axis=0))) <= 500.0 * 0.002 + 1e-9  # the guard's rate limit
+    assert np.max(np.abs(np.diff(joint, axis=0))) <= 500.0 * 0.002 + 1e-3  # the guard's rate limit (logged to 1e-3)
 
 
 def test_summary_and_plot(on_reference: tuple[Any, Any], tmp_path: Path) -> None:

@@ -123,3 +123,14 @@ def test_a_full_disk_under_the_server_shows_the_safe_state_and_its_reason(small_
             assert s["complete"] is True and any("almost full" in e for e in s["safe_state_entries"]), s
     finally:
         server.stop()
+
+
+def test_a_safe_state_whose_outcome_could_not_be_printed_is_recorded_with_the_logs_reason(tmp_path: Path) -> None:
+    from app.sessions.outcome import decide
+
+    out, err = tmp_path / "1.out", tmp_path / "1.err"
+    out.write_bytes(b"")  # stdout's disk was full: no outcome line
+    err.write_bytes(b"")
+    summary = {"safe_state_entries": ["session log failed: the disk of the session log is almost full"]}
+    assert decide(3, out, err, summary) == ("safe_state", summary["safe_state_entries"][0])
+    assert decide(3, out, err, None).status == "safe_state"  # not "failed": exit status 3 is the safe state

@@ -91,7 +91,7 @@ def test_every_frame_chains_to_the_root_and_the_arm_frame_is_the_logged_pose(new
 
     frames = decoded(new_log, "/tf")
     poses = dict(decoded(new_log, "/arm/actual"))
-    assert len(frames) >= 4.0 * 50 - 2  # 50 Hz
+    assert len(frames) >= 4.0 * 30 - 2  # 30 Hz
     for t_ns, message in frames:
         by_child = {tf.child_frame_id: tf for tf in message.transforms}
         assert len(by_child) == len(message.transforms), "a frame with two parents"
@@ -99,13 +99,13 @@ def test_every_frame_chains_to_the_root_and_the_arm_frame_is_the_logged_pose(new
             values = [tf.translation.x, tf.translation.y, tf.translation.z, tf.rotation.x, tf.rotation.y,
                       tf.rotation.z, tf.rotation.w]  # fmt: skip
             assert np.all(np.isfinite(values))
-            assert abs(np.linalg.norm(values[3:]) - 1.0) < 1e-6
+            assert abs(np.linalg.norm(values[3:]) - 1.0) < 1e-5
             _in_root(by_child, tf.child_frame_id)  # reaches "base", no cycle
         assert {"link_1", "link_7", "flange", "brace", "arm", "shoulder", "arm_reference"} <= by_child.keys()
         R, p = _in_root(by_child, "arm")
         pose = poses[t_ns].pose  # the same tick's foxglove.PoseInFrame
-        assert np.allclose(p, [pose.position.x, pose.position.y, pose.position.z], atol=2e-6)
-        assert np.allclose(R, _quat_to_R(pose.orientation), atol=2e-6)
+        assert np.allclose(p, [pose.position.x, pose.position.y, pose.position.z], atol=3e-5)  # steps of 7.6 um
+        assert np.allclose(R, _quat_to_R(pose.orientation), atol=3e-5)
     # the package's own class decodes the raw bytes the same way
     with open(new_log, "rb") as f:
         _, _, raw = next(make_reader(f).iter_messages(topics=["/tf"]))
@@ -122,8 +122,8 @@ def test_the_arm_poses_follow_the_robot_kinematics(new_log: Path) -> None:
         assert message.frame_id == "base"
         R, p = robot.arm_pose(joints[t_ns]["q"])  # q logged to 1e-6 rad
         position = [message.pose.position.x, message.pose.position.y, message.pose.position.z]
-        assert np.allclose(position, p, atol=1e-5)
-        assert np.allclose(_quat_to_R(message.pose.orientation), R, atol=1e-5)
+        assert np.allclose(position, p, atol=2e-5)  # q to 1e-6 rad, positions to 7.6 um
+        assert np.allclose(_quat_to_R(message.pose.orientation), R, atol=2e-5)
 
 
 def test_scene_colours_are_in_range_and_the_sphere_is_a_mesh_of_the_grid(new_log: Path) -> None:
@@ -241,3 +241,21 @@ def test_repair_writes_a_complete_copy_of_a_log_cut_mid_chunk(new_log: Path, tmp
     with pytest.raises(LogReadError):
         repair_log(junk, tmp_path / "x.mcap")
     assert not (tmp_path / "x.mcap").exists()  # nothing left behind
+
+
+def test_the_foxglove_layout_plots_fields_the_log_has(new_log: Path) -> None:
+    import re
+
+    layout = json.loads((Path(__file__).parents[1] / "docs" / "foxglove-layout.json").read_text())
+    panels = layout["configById"]
+    assert any(p.startswith("3D!") for p in panels) and layout["layout"]["first"].startswith("3D!")
+    log = open_log(new_log)
+    paths = [p["value"] for cfg in panels.values() for p in cfg.get("paths", [])]
+    assert len(paths) >= 8
+    for path in paths:  # /topic.field[index]
+        match = re.fullmatch(r"(/[\w/]+)\.(\w+)\[(\d+)\]", path)
+        assert match, path
+        topic, field, index = match.group(1), match.group(2), int(match.group(3))
+        assert log.table(topic)[field].shape[1] > index, path
+    for topic in panels["3D!cuffguard"]["topics"]:
+        assert log.topics[topic].schema.startswith("foxglove."), topic

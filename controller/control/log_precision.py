@@ -1,11 +1,10 @@
 """The precision the session log keeps per field of its JSON topics: decimals, in the field's unit.
 
-Every value is rounded to a step at least ten times finer than what measures or uses it (docs/control.md,
-"Session log": the table and its reasons), so no figure a researcher computes from a log changes: joint angles to
-1e-6 rad (the iiwa's joint encoders resolve about 1e-5 rad), joint torques to 1e-3 Nm (its torque sensors resolve
-about 0.1 Nm), angles of the shoulder to 1e-4 deg, strain to 1e-4 % (the maps themselves are good to about 0.01 %),
-forces to 1e-3 N, moments to 1e-4 Nm, times of a tick to 0.1 us. Rounded, the decimal text of a number is short
-and repeats from tick to tick, and the zstd chunks shrink to about half (bench.log_size).
+Every value is rounded to a step finer than what measures or uses it (docs/logs.md, "Precision kept": the table
+and its reasons), so no figure computed from a log changes: joint angles to 1e-6 rad (1 um at the elbow), joint
+torques to 1e-3 Nm commanded and 1e-2 Nm measured, shoulder angles to 1e-4 deg, strain to 1e-4 %, forces to
+1e-2 N, moments to 1e-3 Nm, shoulder torques to 1e-4 Nm, tick times to 1 us. Rounded, the decimal text of a number
+is short and repeats from tick to tick, and the zstd chunks shrink to less than half (python -m bench.log_size).
 
 A field of a topic not in the table (a topic added later) is written at full precision.
 """
@@ -17,15 +16,15 @@ from typing import Any
 
 # topic -> field -> decimals (a nested message: a mapping of its own fields)
 DECIMALS: dict[str, dict[str, Any]] = {
-    "/joint_state": {"q": 6, "dq": 5, "tau_cmd": 3, "tau_measured": 3},
+    "/joint_state": {"q": 6, "dq": 4, "tau_cmd": 3, "tau_measured": 2},
     "/shoulder/angles": {"actual": 4, "reference": 4, "reference_raw": 4},
     "/strain": {"tendons": 4, "combined": 4},
-    "/safety": {"maps": {"ar": 4, "weight": 5, "point": 4}},
-    "/wrench": {"force": 3, "torque": 4, "gravity_force": 3, "gravity_torque": 4},
+    "/safety": {"maps": {"ar": 4, "weight": 4, "point": 3}},
+    "/wrench": {"force": 2, "torque": 3, "gravity_force": 2, "gravity_torque": 3},
     "/shoulder/torques": {"tau": 4},
-    "/timing": {"tick_us": 1, "late_us": 1},
+    "/timing": {"tick_us": 0, "late_us": 0},
     "/patient/truth": {"alpha": 4, "tau_patient": 4},
-    "/robot/link": {"answer_late_us": 1},
+    "/robot/link": {"answer_late_us": 0},
 }
 
 

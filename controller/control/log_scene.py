@@ -5,7 +5,7 @@ Topics (frame ids: "base" is the robot base frame and the root of every chain):
 - /tf (foxglove.FrameTransforms, SCENE_HZ): the whole tree in every message: base -> base_link -> link_1 ...
   link_7 -> flange -> brace and flange -> arm (the thesis EE frame at the elbow, carried by the brace), base ->
   shoulder (the patient's shoulder frame), base -> arm_reference (the guiding reference of the arm frame).
-- /arm/actual, /arm/reference (foxglove.PoseInFrame, in "base", SCENE_HZ): the arm frame's pose and its reference.
+- /arm/actual, /arm/reference (foxglove.PoseInFrame, in "base", every tick): the arm frame's pose and its reference.
 - /scene/arm (foxglove.SceneUpdate, SCENE_HZ): the upper arm, shoulder to elbow (white when safe, orange in a
   zone), and the reference elbow (a small sphere).
 - /scene/strain_sphere (foxglove.SceneUpdate, at the start and whenever the nearest map or the zones change): the
@@ -16,8 +16,9 @@ Topics (frame ids: "base" is the robot base frame and the root of every chain):
   cylinder per link (the URDF has no meshes; it is attached as "iiwa7_brace.urdf" too).
 
 Each message is complete on its own (Foxglove shows the last message of a topic after a seek). Coordinates are
-rounded to float32 precision (0.1 um at 1 m), which keeps them exact far below the robot's repeatability and lets
-zstd compress the doubles of the protobuf encoding.
+rounded to power-of-two steps (POSITION_STEP_M 7.6 um, QUATERNION_STEP, the sphere's points to 1 mm, colours to
+1/256), far below what the robot repeats or a screen shows, and exact in binary: most bits of each protobuf double
+are zero, and zstd compresses them.
 """
 
 from __future__ import annotations
@@ -39,7 +40,7 @@ from google.protobuf.message import Message
 
 from controller.shoulder import ShoulderFrame
 
-SCENE_HZ = 50.0  # the 3D scene's rate (the control loop's own topics keep every tick)
+SCENE_HZ = 30.0  # the 3D scene's rate, as the live 3D view redraws (the control loop's own topics keep every tick)
 ROOT_FRAME = "base"
 URDF_ATTACHMENT = "iiwa7_brace.urdf"
 # topic -> message class of the scene's channels
@@ -60,8 +61,18 @@ _ROBOT_GREY = (0.59, 0.63, 0.69, 1.0)
 _LINK_RADIUS_M = 0.06
 
 
-def _f32(values: Any) -> list[float]:
-    return np.asarray(values, dtype=np.float32).astype(float).ravel().tolist()
+POSITION_STEP_M = 2.0**-17  # 7.6 um: positions are kept to this step (the robot repeats to 100 um)
+QUATERNION_STEP = 2.0**-20  # 1e-6 on each component: orientations to about 2e-6 rad
+SPHERE_STEP_M = 2.0**-10  # 1 mm: the strain sphere's points (a drawing of the map, 4 degrees = 2 cm apart)
+
+
+def _f32(values: Any, step: float = POSITION_STEP_M) -> list[float]:
+    """Values rounded to a power-of-two step: exact in binary, so most of each double's bits are zero and compress."""
+    return (np.round(np.asarray(values, dtype=float) / step) * step).ravel().tolist()
+
+
+def _q(values: Any) -> list[float]:
+    return _f32(values, QUATERNION_STEP)
 
 
 def _mix(stops: np.ndarray, t: np.ndarray) -> np.ndarray:
@@ -86,7 +97,7 @@ def _quat_xyzw(R: np.ndarray) -> np.ndarray:
 def _pose(p: Any, q_xyzw: Any) -> Pose:
     pose = Pose()
     pose.position.x, pose.position.y, pose.position.z = _f32(p)
-    pose.orientation.x, pose.orientation.y, pose.orientation.z, pose.orientation.w = _f32(q_xyzw)
+    pose.orientation.x, pose.orientation.y, pose.orientation.z, pose.orientation.w = _q(q_xyzw)
     return pose
 
 
@@ -94,7 +105,7 @@ def _transform(t_ns: int, parent: str, child: str, p: Any, q_xyzw: Any) -> Frame
     tf = FrameTransform(parent_frame_id=parent, child_frame_id=child)
     tf.timestamp.FromNanoseconds(t_ns)
     tf.translation.x, tf.translation.y, tf.translation.z = _f32(p)
-    tf.rotation.x, tf.rotation.y, tf.rotation.z, tf.rotation.w = _f32(q_xyzw)
+    tf.rotation.x, tf.rotation.y, tf.rotation.z, tf.rotation.w = _q(q_xyzw)
     return tf
 
 
@@ -160,17 +171,17 @@ class SceneBuilder:
 
     def messages(self, t_ns: int, packed: list) -> Iterator[tuple[str, Message]]:
         """The scene's messages due at log time t_ns (ns) for a tick packed by records.pack_tick."""
+        q, R_act, p_act, R_ref, p_ref, unsafe, maps = (packed[i] for i in (0, 7, 8, 9, 10, 16, 18))
+        q_act, q_ref = _quat_xyzw(R_act), _quat_xyzw(R_ref)
+        for topic, p, quat in (("/arm/actual", p_act, q_act), ("/arm/reference", p_ref, q_ref)):  # every tick
+            pose = PoseInFrame(frame_id=ROOT_FRAME, pose=_pose(p, quat))
+            pose.timestamp.FromNanoseconds(t_ns)
+            yield topic, pose
         first = self._next_ns is None
         if not first and t_ns < self._next_ns:  # type: ignore[operator]
             return
         self._next_ns = t_ns + self._period_ns
-        q, R_act, p_act, R_ref, p_ref, unsafe, maps = (packed[i] for i in (0, 7, 8, 9, 10, 16, 18))
-        q_act, q_ref = _quat_xyzw(R_act), _quat_xyzw(R_ref)
         yield "/tf", self._frames(t_ns, q, p_ref, q_ref)
-        for topic, p, quat in (("/arm/actual", p_act, q_act), ("/arm/reference", p_ref, q_ref)):
-            pose = PoseInFrame(frame_id=ROOT_FRAME, pose=_pose(p, quat))
-            pose.timestamp.FromNanoseconds(t_ns)
-            yield topic, pose
         yield "/scene/arm", self._arm(t_ns, p_act, p_ref, bool(unsafe))
         if first:
             yield "/scene/robot", self._robot_scene(t_ns)
@@ -264,10 +275,10 @@ class SceneBuilder:
             d = self._grid - np.asarray(zone["center"], dtype=float)
             inside |= np.einsum("ni,ij,nj->n", d, np.asarray(zone["A"], dtype=float), d) < 1.0
         rgb[inside] = 0.35 * rgb[inside] + 0.65 * _ZONE_GREY
-        rgb = np.round(rgb * 255.0) / 255.0  # 8 bits a channel, as a screen shows them
+        rgb = np.minimum(np.round(rgb * 256.0), 255.0) / 256.0  # 8 bits a channel, exact in binary (compresses)
         mesh = entity.triangles.add()
         mesh.pose.orientation.w = 1.0
-        for x, y, z in np.asarray(self._sphere, dtype=np.float32).astype(float).tolist():
+        for x, y, z in np.reshape(_f32(self._sphere, SPHERE_STEP_M), (-1, 3)).tolist():
             mesh.points.append(Point3(x=x, y=y, z=z))
         for r, g, b in rgb.tolist():
             mesh.colors.append(Color(r=r, g=g, b=b, a=1.0))

@@ -80,6 +80,7 @@ class LogWriter:
         self.last_flush: int | None = None
         self.chunks = 0
         self.encode = msgspec.json.Encoder().encode
+        self.threshold: list[float] = []  # per tendon, percent: of the zones in force (on /strain)
 
     def start(self, metadata: Mapping[str, str], attachments: Mapping[str, tuple[str, bytes]], start_ns: int) -> None:
         self.mcap.start(profile="", library="cuffguard")
@@ -99,6 +100,8 @@ class LogWriter:
         self.mcap.add_metadata("session", {str(k): str(v) for k, v in metadata.items()})
         for name, (media_type, data) in attachments.items():
             self.mcap.add_attachment(start_ns, start_ns, name, media_type, data)
+            if _ZONES_NAME.fullmatch(name):
+                self._zones_in_force(data)
         self.flush()
 
     def fail(self, reason: str) -> None:
@@ -131,6 +134,8 @@ class LogWriter:
             for topic, message in self.builder(body).items():
                 channel = self.channels.get(topic)
                 if channel is not None and (self.scene is None or topic not in SCENE_CHANNELS):
+                    if topic == "/strain" and self.threshold:
+                        message = {**message, "threshold": self.threshold}
                     self.mcap.add_message(channel, t_ns, self.encode(self.round(topic, message)), t_ns)
             if self.scene is not None:
                 for topic, proto in self.scene.messages(t_ns, body):
@@ -140,14 +145,28 @@ class LogWriter:
         elif kind == "a":
             self.mcap.add_attachment(t_ns, t_ns, name, body[0], bytes(body[1]))
             match = _ZONES_NAME.fullmatch(name)
-            if match and self.scene is not None:
-                with contextlib.suppress(ValueError):
-                    self.scene.set_zones(json.loads(bytes(body[1])), int(match.group(1)))
+            if match:
+                zones = self._zones_in_force(bytes(body[1]))
+                if zones is not None and self.scene is not None:
+                    self.scene.set_zones(zones, int(match.group(1)))
         if self.last_flush is None:
             self.last_flush = t_ns
         elif t_ns - self.last_flush >= self.flush_ns:
             self.flush()
             self.last_flush = t_ns
+
+    def _zones_in_force(self, data: bytes) -> dict[str, Any] | None:
+        """A zone set's JSON: its threshold per tendon becomes /strain's `threshold`."""
+        try:
+            zones = json.loads(data)
+            threshold, tendons = zones["threshold"], zones["tendons"]
+            if isinstance(threshold, dict):
+                self.threshold = [float(threshold[t]) for t in tendons]
+            else:
+                self.threshold = [float(threshold)] * len(tendons)
+        except (ValueError, KeyError, TypeError):
+            return None
+        return dict(zones)
 
     def finish(self) -> None:
         self.mcap.finish()

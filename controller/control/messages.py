@@ -49,10 +49,12 @@ class ShoulderAngles(_Message):
 
 
 class Strain(_Message):
-    """Tendon strain (%) at the actual pose, per tendon in the maps' order, and the combined (max) value."""
+    """Tendon strain (%) at the actual pose, per tendon in the maps' order, and the combined (max) value; the
+    threshold in force per tendon (%, that of the zones; added by the log writer, absent in older logs)."""
 
     tendons: list[float]
     combined: float
+    threshold: list[float] = []
 
 
 class MapSafety(_Message):
