@@ -16,6 +16,7 @@ from __future__ import annotations
 import contextlib
 import json
 import os
+import signal
 import socket
 import subprocess
 import sys
@@ -102,7 +103,7 @@ class Run(NamedTuple):
 
 
 def fri_session(tmp_path: Path, duration_s: float, *faults: str, scenario: str = "exp3") -> Run:
-    """A FRI session of duration_s against the emulator with `faults`; the emulator runs 6 s longer."""
+    """A FRI session of duration_s against the emulator with `faults` (stopped by SIGINT when the client is done)."""
     port, log_path = free_udp_port(), tmp_path / "fri.mcap"
     cmd = [sys.executable, "-m", "app.cli", "session", "run", "--backend", "fri", "--fri-port", str(port),
            "--robot-host", "127.0.0.1", "--send-period-ms", str(PERIOD_MS), "--fri-timeout-periods",
@@ -112,9 +113,10 @@ def fri_session(tmp_path: Path, duration_s: float, *faults: str, scenario: str =
     emulator = None
     try:
         wait_listening(client.pid, log_path)
-        emulator = start_emulator(port, duration_s + 6.0, *faults, scenario=scenario)
+        emulator = start_emulator(port, duration_s + 60.0, *faults, scenario=scenario)
         output, _ = client.communicate(timeout=duration_s + 60)
-        report, err = emulator.communicate(timeout=duration_s + 60)
+        emulator.send_signal(signal.SIGINT)  # the client is done: the emulator's report of what ran
+        report, err = emulator.communicate(timeout=30)
         assert emulator.returncode == 0, err
     finally:
         for proc in (client, emulator):
@@ -246,7 +248,7 @@ def test_a_session_through_the_api_on_the_fri_robot(fri_server: tuple[ServerProc
     sid = session["id"]
     assert api.post(f"/api/sessions/{sid}/start").json()["status"] == "running"
     wait_listening(control_pid(server.data_dir, sid), server.data_dir / "sessions" / f"{sid}.mcap")
-    emulator = start_emulator(port, 30.0)
+    emulator = start_emulator(port, 60.0)
     try:
         deadline = time.monotonic() + 60
         while (row := api.get(f"/api/sessions/{sid}").json())["status"] not in ("finished", "failed", "safe_state"):
