@@ -8,7 +8,8 @@ variant: the project's topics as JSON at full precision (the log before issue 14
 precision of controller.control.log_precision, or as protobuf (messages made from the topics' pydantic models:
 doubles, or floats); with and without the 3D scene in Foxglove's schemas; zstd, lz4 or no chunk compression;
 flushed every 0.25 s (the log's setting: at most that much is lost when the writer is killed) or every 1 s.
-Prints MB/s of log time, the file's parts (chunks, message indexes, the rest), and each topic's share.
+Prints MB/s of log time, the file's parts (chunks, message indexes, the rest), each topic's share, and the log
+writer's work per tick (it must stay well below the tick: its process runs beside the loop).
 """
 
 from __future__ import annotations
@@ -17,6 +18,7 @@ import argparse
 import copy
 import io
 import tempfile
+import time
 from collections import Counter
 from pathlib import Path
 from typing import Any, get_args, get_origin
@@ -211,14 +213,20 @@ def main(argv: list[str] | None = None) -> int:
     ]
     print(f"{'variant':42s} {'MB/s':>6s} {'chunks':>7s} {'msg idx':>8s} {'rest':>6s}  (MB/s)")
     shares: dict[str, int] = {}
+    ticks = sum(1 for frame in rec.frames if frame[0] == "t")
     for name, scene, round_json, compression, flush_s, proto in variants:
+        t0 = time.perf_counter()
         data = _write(rec, scene, round_json, compression, flush_s, proto)
+        if name.endswith("(the log)"):
+            writer_us = (time.perf_counter() - t0) / ticks * 1e6
         duration, parts, raw = _parts(data)
         mb = {k: v / duration / 1e6 for k, v in parts.items()}
         print(f"{name:42s} {len(data) / duration / 1e6:6.3f} {mb['chunks']:7.3f} {mb['message indexes']:8.3f}"
               f" {mb['rest']:6.3f}")  # fmt: skip
         if name.endswith("(the log)"):
             shares = raw
+    print(f"\nthe log writer's work per tick (the log's variant, in this process): {writer_us:.0f} us "
+          f"(a tick is 2000 us at 500 Hz)")  # fmt: skip
     total = sum(shares.values())
     print("\nthe log's topics, uncompressed share (kB/s of log time):")
     for topic, n in sorted(shares.items(), key=lambda kv: -kv[1]):

@@ -259,3 +259,35 @@ def test_the_foxglove_layout_plots_fields_the_log_has(new_log: Path) -> None:
         assert log.table(topic)[field].shape[1] > index, path
     for topic in panels["3D!cuffguard"]["topics"]:
         assert log.topics[topic].schema.startswith("foxglove."), topic
+
+
+MCAP_TS = {"@mcap/core": "2.2.2", "fzstd": "0.1.1", "protobufjs": "7.5.4"}
+
+
+def test_foxglove_s_own_mcap_reader_opens_the_log_and_decodes_the_scene(new_log: Path) -> None:
+    """@mcap/core (the TypeScript reader Foxglove uses) with its indexes, and protobufjs on the stored schemas;
+    installed from the npm registry at test time into .cache/ (skipped without npm or the registry)."""
+    import shutil
+    import subprocess
+
+    node, npm = shutil.which("node"), shutil.which("npm")
+    if node is None or npm is None:
+        pytest.skip("no node and npm (apt-get install npm) for Foxglove's TypeScript MCAP reader")
+    cache = Path(__file__).parents[1] / ".cache" / "foxglove-reader"
+    cache.mkdir(parents=True, exist_ok=True)
+    if not (cache / "node_modules" / "@mcap" / "core").is_dir():
+        done = subprocess.run([npm, "install", "--no-audit", "--no-fund", "--silent", "--prefix", str(cache),
+                               *(f"{k}@{v}" for k, v in MCAP_TS.items())],
+                              capture_output=True, text=True, timeout=300)  # fmt: skip
+        if done.returncode != 0:
+            pytest.skip(f"npm install failed: {done.stderr.strip()[-300:]}")
+    script = cache / "read_log.mjs"  # beside its node_modules, so that its imports resolve
+    shutil.copy(Path(__file__).parent / "foxglove_reader" / "read_log.mjs", script)
+    done = subprocess.run([node, str(script), str(new_log)], capture_output=True, text=True, timeout=300)
+    assert done.returncode == 0, done.stderr
+    report = json.loads(done.stdout)
+    log = open_log(new_log)
+    assert report["counts"] == {t: i.messages for t, i in log.topics.items() if i.messages}
+    assert "base->base_link" in report["tf_frames"] and "flange->arm" in report["tf_frames"]
+    assert report["sphere_points"] == 45 * 36 and report["colours_in_range"]
+    assert report["strain"]["threshold"] == [2.4] * 4
