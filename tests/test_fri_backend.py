@@ -236,6 +236,19 @@ def test_a_robot_that_never_commands_ends_the_wait_with_what_it_saw() -> None:
         robot.close()
 
 
+def test_a_stop_ends_the_wait_for_the_robot() -> None:
+    stop = threading.Event()
+    backend = FriBackend(0, timeout_s=0.05, connect_timeout_s=30.0, stop=stop)
+    threading.Timer(0.2, stop.set).start()
+    t0 = time.monotonic()
+    try:
+        with pytest.raises(BackendError, match="stopped while waiting"):
+            backend.read_state()
+    finally:
+        backend.close()
+    assert time.monotonic() - t0 < 5.0
+
+
 def test_bad_commands_are_refused_and_nothing_is_sent(link: tuple[FriBackend, Robot]) -> None:
     backend, robot = link
     connect(backend, robot)

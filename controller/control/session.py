@@ -45,9 +45,9 @@ def software_version() -> str:
         return "unknown"
 
 
-def make_backend(config: SessionConfig) -> Backend:
+def make_backend(config: SessionConfig, stop: threading.Event | None = None) -> Backend:
     """The backend the config's options name: the MuJoCo stand-in, or a robot over FRI (the client starts
-    listening; the robot's first messages are waited for in the backend's first read_state)."""
+    listening; the robot's first messages are waited for in the backend's first read_state, which `stop` ends)."""
     options = config.backend
     match options:
         case FriOptions():
@@ -60,6 +60,7 @@ def make_backend(config: SessionConfig) -> Backend:
                 receive_multiplier=options.receive_multiplier,
                 timeout_s=options.timeout_s,
                 connect_timeout_s=options.connect_timeout_s,
+                stop=stop,
             )
         case MujocoOptions():
             from controller.backends.mujoco_backend import MujocoBackend
@@ -125,8 +126,8 @@ def run_session(
     maps = StrainMapSet.load(config.maps_path)
     maps_hash = hashlib.sha256(config.maps_path.read_bytes()).hexdigest()
     controller = build_controller(config, maps, RobotModel())
-    backend = make_backend(config) if backend is None else backend
-    stop_flag = threading.Event()
+    stop_flag = threading.Event()  # set by SIGTERM and SIGINT (handle_signals); also ends a wait for the robot
+    backend = make_backend(config, stop_flag) if backend is None else backend
     previous: dict[signal.Signals, Any] = {}
     if handle_signals:
         for sig in (signal.SIGTERM, signal.SIGINT):

@@ -25,6 +25,7 @@ judged by the robot itself, whose connection quality then drops below GOOD: a fa
 from __future__ import annotations
 
 import math
+import threading
 import time
 from typing import Any
 
@@ -51,7 +52,8 @@ class FriBackend:
     accepts (None: any sender); send_period_ms, receive_multiplier: what the robot application is set to (the
     control period is their product); timeout_s: the longest silence once commanding; connect_timeout_s: the
     longest wait for COMMANDING_ACTIVE; max_lost, max_stale, max_undecodable: the client's tolerances
-    (FriClient); velocity_cutoff_hz: the velocity filter's. OSError if the port cannot be bound."""
+    (FriClient); velocity_cutoff_hz: the velocity filter's; stop: ends the wait for COMMANDING_ACTIVE when set (a
+    signal to the control process). OSError if the port cannot be bound."""
 
     def __init__(
         self,
@@ -66,6 +68,7 @@ class FriBackend:
         max_stale: int = 2,
         max_undecodable: int = 0,
         velocity_cutoff_hz: float = 40.0,
+        stop: threading.Event | None = None,
     ) -> None:
         if not (isinstance(send_period_ms, int) and send_period_ms >= 1):
             raise BackendError(f"send_period_ms must be a whole number of ms >= 1, got {send_period_ms!r}")
@@ -76,6 +79,7 @@ class FriBackend:
         self._send_period_ms, self._multiplier = send_period_ms, receive_multiplier
         self._dt = send_period_ms * receive_multiplier * 1e-3
         self._connect_timeout_s = float(connect_timeout_s)
+        self._stop = stop
         self._client_args: dict[str, Any] = {
             "robot_host": robot_host, "timeout_s": timeout_s, "max_lost": max_lost, "max_stale": max_stale,
             "max_undecodable": max_undecodable,
@@ -202,8 +206,10 @@ class FriBackend:
                     f"FRI connect: the robot did not start commanding within {self._connect_timeout_s:g} s ({seen};"
                     f" the client listens on UDP port {self._client.port}: docs/robot.md, FRI)"
                 )
+            if self._stop is not None and self._stop.is_set():
+                raise BackendError("FRI connect: stopped while waiting for the robot to start commanding")
             try:
-                msg = self._client.receive(min(remaining, 0.5))
+                msg = self._client.receive(min(remaining, 0.1))
             except FriFault as exc:
                 if exc.reason == "timeout":
                     continue  # nothing yet: a robot application is started by hand
