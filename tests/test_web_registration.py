@@ -12,6 +12,7 @@ import numpy as np
 import pytest
 from api_server import ADMIN_PASSWORD, DEMO_MAPS, ServerProcess, patient_body
 from browser import Page, chromium  # noqa: F401  (a fixture)
+from test_api_sessions import wait_status
 
 pytest_plugins = ("conftest_api",)
 
@@ -55,4 +56,31 @@ def test_dashboard_runs_a_registration_and_accepts_it(page: Page, server: Server
     assert accept.is_hidden()
     if os.environ.get("CUFFGUARD_SCREENSHOTS"):
         page.page.locator("#registration").screenshot(path=os.environ["CUFFGUARD_SCREENSHOTS"] + "/accepted.png")
+    assert page.external == [] and page.errors == []
+
+
+def test_the_patient_view_of_a_registration_never_says_guiding(
+    page: Page, server: ServerProcess, api: httpx.Client
+) -> None:
+    """The robot does not guide in a registration: the patient's screen must not say it does, in a zone or not."""
+    body = {"patient_id": 1, "mode": "transparent", "scenario": "registration", "realtime": False,
+            "duration_s": 3600.0, "rate_hz": 200.0}  # fmt: skip
+    sid = api.post("/api/sessions", json=body).json()["id"]
+    assert api.post(f"/api/sessions/{sid}/start").status_code == 200
+    try:
+        page.page.goto(f"{server.url}/patient/{sid}")
+        page.login("clinician", ADMIN_PASSWORD)
+        page.page.wait_for_selector("#banner:has-text('registration')", timeout=30000)
+        seen = set()
+        for _ in range(300):  # up to 30 s of the sweep, until it is in a zone (about 30 % of its time)
+            seen.add(page.page.locator("#banner").inner_text())
+            if any("not guided" in text for text in seen):
+                break
+            page.page.wait_for_timeout(100)
+        assert any("In an unsafe zone, not guided" in text for text in seen), seen
+        assert not any("Guiding" in text for text in seen), seen
+        assert all("registration" in text for text in seen if "Session ended" not in text), seen
+    finally:
+        api.post(f"/api/sessions/{sid}/stop")
+        wait_status(api, sid, ("finished", "failed", "safe_state"))
     assert page.external == [] and page.errors == []

@@ -247,7 +247,7 @@ function drawPose(f, m) {
   const [, pe, se] = m.alpha;
   const u = unit();
   const dot = 12 * u;
-  if (m.unsafe && m.alpha_ref) {
+  if (m.unsafe && m.alpha_ref && !(session && session.mode === "transparent")) {  // no reference to show there
     const [, peRef, seRef] = m.alpha_ref;
     const ring = 22 * u; // larger than the dot: both stay visible when they are close
     ctx.beginPath();
@@ -297,11 +297,14 @@ function updateReadout(m) {
   }
   if (Number.isFinite(m.strain)) setText("strain", `${m.strain.toFixed(2)} %`);
   // the state in words and a symbol, not by colour alone
-  let text = "✓ Safe: move freely";
+  // a shoulder registration (mode transparent) never guides: say so, never "guiding you back"
+  const registering = session && session.mode === "transparent";
+  let text = registering ? "Shoulder registration: the robot does not guide; your arm is moved for you" : "✓ Safe: move freely";
   let kind = "safe";
   if (m.state === "paused") [text, kind] = ["❚❚ Paused", "stopped"];
   else if (m.state === "holding") [text, kind] = ["■ Holding still (safe state)", "stopped"];
   else if (m.state === "stopped") [text, kind] = ["■ Stopped", "stopped"];
+  else if (m.unsafe && registering) [text, kind] = [`⚠ In an unsafe zone, not guided (shoulder registration)${reasonText(m.reason)}`, "unsafe"];
   else if (m.unsafe) [text, kind] = [`⚠ Guiding you back to a safe pose${reasonText(m.reason)}`, "unsafe"];
   banner.className = `banner ${kind}`;
   setText("banner", text);
