@@ -54,6 +54,10 @@ def test_dashboard_runs_a_registration_and_accepts_it(page: Page, server: Server
     assert np.linalg.norm(np.array(record["p_base_shoulder_m"]) - [0.0, 0.9, 0.8]) <= 0.01  # the simulated one
     page.page.wait_for_selector(f"#patient-details:has-text('{record['p_base_shoulder_m'][1]}')")  # shown anew
     assert accept.is_hidden()
+    # the session's summary in the table says it guided nothing, and shows the fit
+    page.page.locator(f"#sessions tr[data-session='{sid}']").get_by_role("button", name="Summary").click()
+    page.page.wait_for_selector("#summary:has-text('no guidance (a shoulder registration)')")
+    assert "shoulder centre" in page.page.locator("#summary").inner_text()
     if os.environ.get("CUFFGUARD_SCREENSHOTS"):
         page.page.locator("#registration").screenshot(path=os.environ["CUFFGUARD_SCREENSHOTS"] + "/accepted.png")
     assert page.external == [] and page.errors == []

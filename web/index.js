@@ -3,7 +3,7 @@
 // summary). Every action is a call of the REST API (/docs); errors show the server's message where they happen.
 
 import { api, logout, token, withLogin } from "/web/common.js";
-import { registrationPanel } from "/web/registration.js";
+import { registrationPanel, registrationText } from "/web/registration.js";
 
 let options = null; // GET /api/options: the names and bounds the server validates with (applyOptions)
 let patients = [];
@@ -578,11 +578,14 @@ async function showSummary(sessionId) {
       `${s.deadline_misses} deadline misses, scheduling ${s.scheduling || "?"}`,
     `unsafe ${(100 * s.fraction_unsafe).toFixed(1)} % of the time (${s.time_unsafe_s.toFixed(1)} s); ` +
       `highest strain ${s.max_strain_percent.toFixed(2)} %`,
-    guidanceLine(s.guidance),
+    // a shoulder registration (mode transparent) guides nowhere: its zone figures are no guidance
+    s.registration ? `no guidance (a shoulder registration): ${s.guidance.entries} zone entries, none guided`
+      : guidanceLine(s.guidance),
     `largest shoulder torques (Nm): ${torque}`,
     `range of motion covered (deg): ${rom}`,
     `safe-state entries: ${s.safe_state_entries.length ? s.safe_state_entries.join("; ") : "none"}; ` +
       `stopped by: ${s.stop_reason || "(running)"}`,
+    ...(s.registration ? ["", registrationText(sessionId, s.registration)] : []),
   ].join("\n");
 }
 

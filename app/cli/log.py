@@ -22,7 +22,11 @@ def cmd_log_summary(args: argparse.Namespace) -> int:
     print(f"  profile {s['profile']}, scenario {s['scenario']}, threshold {s['threshold']} %")
     print(f"  duration {s['duration_s']:.2f} s, {s['ticks']} ticks, {s['deadline_misses']} deadline misses")
     print(f"  time in unsafe zones {s['time_unsafe_s']:.2f} s ({100 * s['fraction_unsafe']:.1f} %)")
-    print(f"  {describe(s['guidance'])}")
+    if "registration" in s:  # mode transparent: nothing was guided, the figures only say when it was in a zone
+        n = s["guidance"]["entries"]
+        print(f"  no guidance (a shoulder registration): {n} zone {'entry' if n == 1 else 'entries'}, none guided")
+    else:
+        print(f"  {describe(s['guidance'])}")
     print(f"  maximum strain {s['max_strain_percent']:.2f} %")
     tau = s["max_shoulder_torque_nm"]
     print("  maximum guiding torques: " + ", ".join(f"{k} {v:.2f} Nm" for k, v in tau.items()))
