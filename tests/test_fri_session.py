@@ -254,7 +254,7 @@ def test_a_session_through_the_api_on_the_fri_robot(fri_server: tuple[ServerProc
         while (row := api.get(f"/api/sessions/{sid}").json())["status"] not in ("finished", "failed", "safe_state"):
             assert time.monotonic() < deadline, row
             time.sleep(0.2)
-        assert row["status"] == "finished" and row["reason"] == "duration", row
+        assert row["status"] == "finished" and row["reason"] == "duration", (row["status"], row["reason"])
         summary = api.get(f"/api/sessions/{sid}/summary").json()
         assert summary["complete"] and summary["duration_s"] == pytest.approx(4.0, abs=0.05)
     finally:

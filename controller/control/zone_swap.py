@@ -90,9 +90,17 @@ class ZoneSwapper:
                 self._ready = (label, None, f"zone helper failed: {type(exc).__name__}: {exc}", b"")
 
     def take(self) -> tuple[str, SafetyField | None, str, bytes] | None:
-        """(label, field or None, error, the zone set's JSON) of the newest finished request, once."""
-        with self._lock:
+        """(label, field or None, error, the zone set's JSON) of the newest finished request, once. Never waits:
+        while the helper starts (its spawn holds the lock for ~1 s, many on a busy machine) it returns None and
+        the loop asks again next tick. Waiting stalled the first ticks of a session that can take commands by
+        that long: harmless on the stand-in, which waits too, but a robot over FRI drops the connection's quality
+        below GOOD after 11 missed answers (found: a session started from the server on the FRI robot entry)."""
+        if not self._lock.acquire(blocking=False):
+            return None
+        try:
             ready, self._ready = self._ready, None
+        finally:
+            self._lock.release()
         return ready
 
     def close(self) -> None:
