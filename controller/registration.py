@@ -63,8 +63,10 @@ class SphereFit(NamedTuple):
     of the elbow directions about their mean, deg; coverage_deg: the largest angle between the mean direction
     and a point's, deg; amplification: the largest centre error per unit of a systematic point error
     (dimensionless, >= 1; sqrt of the largest eigenvalue of the centre block of (J^T J / n)^-1); uncertainty_m:
-    amplification * rms_m, the centre's error if the residuals were systematic (independent noise gives
-    about 1/sqrt(n) of it); verdict and reasons (empty when good).
+    amplification * rms_m, an estimate (not a bound) of the centre's error if the residuals follow the pose
+    (a radial error delta(u) moves the centre by at most amplification * rms(delta) to first order; the part of
+    delta that looks like a shifted sphere leaves no residual); independent noise gives about 1/sqrt(n) of it;
+    verdict and reasons (empty when good).
     """
 
     centre_m: np.ndarray

@@ -181,3 +181,25 @@ def test_the_amplification_matches_its_closed_form(half_angle: float, expected: 
     rng = np.random.default_rng(8)
     p = cap_points(rng, np.array([0.0, 0.9, 0.8]), 0.3, np.array([0.0, 0.0, 1.0]), half_angle, 200_000)
     assert fit_sphere(p, min_spacing_m=0.0).amplification == pytest.approx(expected, rel=0.02)
+
+
+@settings(max_examples=40)
+@given(
+    half_angle=st.floats(40.0, 90.0),
+    eps=st.floats(0.0002, 0.002),
+    k=st.tuples(*[st.floats(-4.0, 4.0) for _ in range(3)]),
+    phase=st.floats(0.0, 2 * math.pi),
+    seed=st.integers(0, 2**31),
+)
+def test_a_pose_dependent_error_moves_the_centre_at_most_amplification_times_its_rms(
+    half_angle: float, eps: float, k: tuple[float, float, float], phase: float, seed: int
+) -> None:
+    """The amplification's meaning (to first order): a radial error delta(u) that follows the pose (the shoulder
+    moving with elevation, a brace that sits differently) moves the centre by at most amplification x rms(delta)."""
+    rng = np.random.default_rng(seed)
+    c, r = np.array([0.0, 0.9, 0.8]), 0.3
+    u = (cap_points(rng, c, r, np.array([0.2, 0.1, -1.0]), half_angle, 400) - c) / r
+    delta = eps * np.sin(u @ np.array(k) + phase)  # (400,) m
+    fit = fit_sphere(c + (r + delta)[:, None] * u, min_spacing_m=0.0)
+    rms_delta = float(np.sqrt(np.mean(delta**2)))
+    assert np.linalg.norm(fit.centre_m - c) <= 1.2 * fit.amplification * rms_delta + 1e-7
