@@ -25,6 +25,7 @@ from app.api.context import AppContext
 from app.api.request_gate import RequestGate
 from app.api.router import api_router
 from app.api.routes import viewer, viewer_proxy, web
+from app.api.security_headers import SecurityHeaders
 from app.core import data_dir
 from app.core.config import Settings
 from app.core.security import load_or_create_secret
@@ -144,8 +145,9 @@ def create_app(settings: Settings | None = None) -> FastAPI:
             sys.stdout.flush()
 
     app = FastAPI(
-        title="cuffguard", version="0.1.0", description=DESCRIPTION, lifespan=lifespan, docs_url=None, redoc_url=None
-    )
+        title="cuffguard", version="0.1.0", description=DESCRIPTION, lifespan=lifespan, docs_url=None, redoc_url=None,
+        openapi_url=None,  # served by app.api.routes.web, for logged-in users
+    )  # fmt: skip
     errors.install(app)
     app.include_router(api_router)
     app.include_router(web.router)
@@ -153,5 +155,6 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     app.include_router(viewer_proxy.router)
     app.mount(web.DOCS_ASSETS, web.swagger_assets, name="docs-assets")
     app.mount("/web", web.WebFiles(), name="web")
-    app.add_middleware(RequestGate)  # added last: outermost, before any body is read (app/api/request_gate.py)
+    app.add_middleware(RequestGate)  # before any body is read (app/api/request_gate.py)
+    app.add_middleware(SecurityHeaders)  # added last: outermost, on every answer (the gate's too)
     return app

@@ -21,14 +21,15 @@ import httpx
 REPO = Path(__file__).resolve().parents[1]
 DEMO_MAPS = REPO / "profiles" / "demo" / "strainmaps.npz"
 ADMIN_PASSWORD = "test-clinician-pw-1"
-_ADDRESS = re.compile(r"serving on (http://\S+)")
+_ADDRESS = re.compile(r"serving on (https?://\S+)")
 
 
 class ServerProcess:
     """`cuffguard serve` in a subprocess on `data_dir`. Output lines are collected in `lines`."""
 
-    def __init__(self, data_dir: Path, env: dict[str, str] | None = None) -> None:
+    def __init__(self, data_dir: Path, env: dict[str, str] | None = None, args: tuple[str, ...] = ()) -> None:
         self.data_dir = data_dir
+        self.args = args  # more `cuffguard serve` flags
         # the 3D view on any free port: tests never collide with a server on the default 8081
         base = {"CUFFGUARD_ADMIN_PASSWORD": ADMIN_PASSWORD, "CUFFGUARD_VIEWER_PORT": "0"}
         self.env = {**os.environ, **base, **(env or {})}
@@ -49,6 +50,7 @@ class ServerProcess:
             "0",
             "--data",
             str(self.data_dir),
+            *self.args,
         ]
         self.proc = subprocess.Popen(
             cmd, cwd=REPO, env=self.env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, bufsize=1
@@ -59,7 +61,7 @@ class ServerProcess:
             match = next((m for line in list(self.lines) if (m := _ADDRESS.search(line))), None)
             if match:
                 self.url = match.group(1)
-                if httpx.get(f"{self.url}/openapi.json", timeout=5.0).status_code == 200:
+                if httpx.get(f"{self.url}/", timeout=5.0, verify=False).status_code == 200:  # the dashboard
                     return self
             if self.proc.poll() is not None:
                 break

@@ -4,6 +4,9 @@ The tests skip, with the reason, where /usr/bin/chromium (or $CUFFGUARD_CHROMIUM
 scripts/test.sh install it (apt-get install chromium) where they can. Chromium gets the flags this machine's
 closed network needs (no background networking), and every request that leaves 127.0.0.1 is aborted and
 recorded, so a page that needs the internet fails its test.
+The server's Content-Security-Policy allows no string evaluated as script, which Playwright's
+wait_for_function(string) does: pages bypass it unless made with enforce_csp=True (tests/test_web_csp.py, which
+waits by polling page.evaluate, and checks that no page breaks the policy).
 """
 
 from __future__ import annotations
@@ -20,6 +23,9 @@ FLAGS = ["--headless", "--no-sandbox", "--disable-gpu", "--disable-background-ne
          "--no-first-run", "--disable-component-update", "--disable-sync"]  # fmt: skip
 
 
+_shared: dict[str, Any] = {}
+
+
 @pytest.fixture(scope="session")
 def chromium() -> Iterator[Any]:
     if not CHROMIUM.is_file():
@@ -29,17 +35,28 @@ def chromium() -> Iterator[Any]:
         pytest.skip(message)
     from playwright.sync_api import sync_playwright
 
-    with sync_playwright() as p:
-        browser = p.chromium.launch(executable_path=str(CHROMIUM), args=FLAGS)
-        yield browser
-        browser.close()
+    # Each test module that imports this fixture has its own session-scoped copy of it, and Playwright's sync API
+    # cannot start twice in one thread: the modules share one browser, closed when the last of them is done.
+    if not _shared:
+        playwright = sync_playwright().start()
+        _shared.update(playwright=playwright, browser=playwright.chromium.launch(executable_path=str(CHROMIUM),
+                                                                                 args=FLAGS), users=0)  # fmt: skip
+    _shared["users"] += 1
+    try:
+        yield _shared["browser"]
+    finally:
+        _shared["users"] -= 1
+        if _shared["users"] == 0:
+            _shared["browser"].close()
+            _shared["playwright"].stop()
+            _shared.clear()
 
 
 class Page:
     """A fresh browser page that records page errors, console errors and requests leaving localhost."""
 
-    def __init__(self, browser: Any) -> None:
-        self.context = browser.new_context(viewport={"width": 1280, "height": 860})
+    def __init__(self, browser: Any, enforce_csp: bool = False) -> None:
+        self.context = browser.new_context(viewport={"width": 1280, "height": 860}, bypass_csp=not enforce_csp)
         self.page = self.context.new_page()
         self.errors: list[str] = []
         self.external: list[str] = []

@@ -12,8 +12,9 @@ from api_server import DEMO_MAPS, ServerProcess, login, patient_body
 pytest_plugins = ("conftest_api",)
 
 
-def test_every_api_endpoint_needs_a_token(server: ServerProcess) -> None:
-    schema = httpx.get(f"{server.url}/openapi.json").json()
+def test_every_api_endpoint_needs_a_token(server: ServerProcess, api: httpx.Client) -> None:
+    assert httpx.get(f"{server.url}/openapi.json").status_code == 401  # the schema too (CUFFGUARD_PUBLIC_DOCS)
+    schema = api.get("/openapi.json").json()
     for path, methods in schema["paths"].items():
         if path == "/api/auth/token":
             continue

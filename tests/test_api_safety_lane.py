@@ -7,7 +7,10 @@ from __future__ import annotations
 import asyncio
 import threading
 import time
+from collections.abc import Callable, Coroutine
+from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
+from typing import Any, TypeVar
 
 import anyio.to_thread
 import httpx
@@ -20,6 +23,13 @@ from app.core.password_pool import PasswordPool
 from app.main import create_app
 
 PASSWORD = "lane-test-password-1"
+T = TypeVar("T")
+
+
+def _in_a_thread(make: Callable[[], Coroutine[Any, Any, T]]) -> T:
+    """asyncio.run in a thread of its own (the browser tests leave an event loop in the main thread)."""
+    with ThreadPoolExecutor(1) as pool:
+        return pool.submit(lambda: asyncio.run(make())).result()
 
 
 async def _held_shared_pool(tmp: Path) -> dict[str, int]:
@@ -52,7 +62,7 @@ async def _held_shared_pool(tmp: Path) -> dict[str, int]:
 
 
 def test_pause_and_stop_are_answered_with_the_shared_pool_held(tmp_path: Path) -> None:
-    assert asyncio.run(_held_shared_pool(tmp_path)) == {"pause": 404, "stop": 404, "no token": 401, "held": 1}
+    assert _in_a_thread(lambda: _held_shared_pool(tmp_path)) == {"pause": 404, "stop": 404, "no token": 401, "held": 1}
 
 
 def test_the_password_pool_bounds_concurrent_hashes_and_its_queue() -> None:
@@ -73,7 +83,7 @@ def test_the_password_pool_bounds_concurrent_hashes_and_its_queue() -> None:
         return await asyncio.gather(*(pool.run(work) for _ in range(8)), return_exceptions=True)
 
     try:
-        results = asyncio.run(many())
+        results = _in_a_thread(many)
     finally:
         pool.shutdown()
     refused = [r for r in results if isinstance(r, TooManyRequests)]

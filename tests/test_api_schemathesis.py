@@ -52,7 +52,9 @@ def test_no_input_gives_a_server_error(fuzz_server: ServerProcess) -> None:
     url = fuzz_server.url
     login = {"username": "clinician", "password": ADMIN_PASSWORD}
     token = httpx.post(f"{url}/api/auth/token", data=login).json()["access_token"]
-    schema = schemathesis.openapi.from_url(f"{url}/openapi.json")
+    schema = schemathesis.openapi.from_dict(
+        httpx.get(f"{url}/openapi.json", headers={"Authorization": f"Bearer {token}"}).json()
+    )
     started = time.monotonic()
     operations = [result.ok() for result in schema.get_all_operations()]
     assert len(operations) >= 15

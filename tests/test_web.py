@@ -53,10 +53,13 @@ def wait_view(page: Page, condition: str, timeout_s: float = 20.0) -> dict[str, 
     return view_state(page)
 
 
-def test_api_docs_render_with_no_internet(page: Page, server: ServerProcess) -> None:
-    operations = sum(len(p) for p in httpx.get(f"{server.url}/openapi.json").json()["paths"].values())
+def test_api_docs_render_with_no_internet(page: Page, server: ServerProcess, api: httpx.Client) -> None:
+    operations = sum(len(p) for p in api.get("/openapi.json").json()["paths"].values())
     page.page.goto(f"{server.url}/docs")
+    page.login("clinician", ADMIN_PASSWORD)  # the schema is for logged-in users
     page.page.wait_for_selector(".opblock", timeout=20000)
+    assert page.errors == ["console: Failed to load resource: the server responded with a status of 401 (Unauthorized)"]
+    page.errors.clear()
     assert page.page.locator(".opblock").count() == operations
     assert page.external == [] and page.errors == []
 

@@ -1,10 +1,12 @@
 """`cuffguard serve`: the session server (FastAPI + uvicorn) on a data folder.
 
     cuffguard serve [--host 127.0.0.1] [--port 8000] [--data DIR] [--viewer-port 8081|off] [--fri-robot HOST[:PORT]]
-                    [--dev]
+                    [--ssl-certfile CERT --ssl-keyfile KEY] [--dev]
 
 Flags override the environment (CUFFGUARD_HOST, CUFFGUARD_PORT, CUFFGUARD_DATA; see app/core/config.py).
 --port 0 binds any free port; the server prints the address it listens on ("cuffguard: serving on ...").
+--ssl-certfile/--ssl-keyfile: HTTPS from uvicorn itself; a reverse proxy in front is the other way
+(docker/Caddyfile; docs/security.md). No `server` header is sent.
 """
 
 from __future__ import annotations
@@ -22,14 +24,25 @@ from app.cli.common import UsageError
 
 
 class RedactTokens(logging.Filter):
-    """Hide ?token=... (WebSocket logins) in log lines: a bearer token must not end up in a log file."""
+    """Hide ?token=... (WebSocket logins, the 3D view's page) in log lines: a bearer token must not end up in a
+    log file. The token is replaced in the message and in each string argument, and the arguments keep their
+    number and order: uvicorn's access formatter reads them by position (client, method, path, version, status)."""
 
     _pattern = re.compile(r"(token=)[^&\s\"']+")
 
     def filter(self, record: logging.LogRecord) -> bool:
-        message = record.getMessage()
-        if "token=" in message:
-            record.msg, record.args = self._pattern.sub(r"\1[redacted]", message), ()
+        if isinstance(record.msg, str) and "token=" in record.msg:
+            record.msg = self._pattern.sub(r"\1[redacted]", record.msg)
+        if isinstance(record.args, tuple):
+            record.args = tuple(
+                self._pattern.sub(r"\1[redacted]", a) if isinstance(a, str) and "token=" in a else a
+                for a in record.args
+            )
+        elif isinstance(record.args, dict):
+            record.args = {
+                k: self._pattern.sub(r"\1[redacted]", a) if isinstance(a, str) and "token=" in a else a
+                for k, a in record.args.items()
+            }
         return True
 
 
@@ -51,6 +64,8 @@ def add_commands(sub: Any) -> None:
         help="offer sessions on a KUKA robot over FRI: its controller's address and the client's UDP port (default"
         " 30200; default $CUFFGUARD_FRI_ROBOT or none; docs/robot.md)",
     )
+    p.add_argument("--ssl-certfile", default=None, help="serve HTTPS with this certificate (PEM; docs/security.md)")
+    p.add_argument("--ssl-keyfile", default=None, help="and its private key (PEM)")
     p.add_argument("--dev", action="store_true", help="development mode (accepts weak given secrets)")
     p.set_defaults(func=cmd_serve)
 
@@ -71,6 +86,8 @@ def cmd_serve(args: argparse.Namespace) -> int:
     from app.core.config import Settings
     from app.main import create_app
 
+    if (args.ssl_certfile is None) != (args.ssl_keyfile is None):
+        raise UsageError("--ssl-certfile and --ssl-keyfile go together (a certificate and its key)")
     try:
         settings = Settings.from_env(
             host=args.host, port=args.port, data_dir=args.data, environment="development" if args.dev else None,
@@ -79,7 +96,10 @@ def cmd_serve(args: argparse.Namespace) -> int:
     except ValidationError as exc:
         first = exc.errors()[0]
         raise UsageError(f"{'.'.join(map(str, first['loc'])) or 'settings'}: {first['msg']}") from exc
-    config = uvicorn.Config(create_app(settings), host=settings.host, port=settings.port, log_level="info")
+    config = uvicorn.Config(
+        create_app(settings), host=settings.host, port=settings.port, log_level="info", server_header=False,
+        ssl_keyfile=args.ssl_keyfile, ssl_certfile=args.ssl_certfile,
+    )  # fmt: skip
     for name in ("uvicorn.access", "uvicorn.error"):  # configured by uvicorn.Config: add the filter after it
         logging.getLogger(name).addFilter(RedactTokens())
     server = uvicorn.Server(config)
@@ -96,5 +116,6 @@ async def _serve(server: Any) -> None:
         for s in server.servers:
             for sock in s.sockets:
                 host, port = sock.getsockname()[:2]
-                print(f"cuffguard: serving on http://{host}:{port} (docs at /docs)", flush=True)
+                scheme = "https" if server.config.is_ssl else "http"
+                print(f"cuffguard: serving on {scheme}://{host}:{port} (docs at /docs)", flush=True)
     await task

@@ -15,6 +15,7 @@
     CUFFGUARD_WEB                where the browser pages are (default web/ beside the code)
     CUFFGUARD_VIEWER_PORT        TCP port of the 3D strain-sphere view (viser; default 8081, 0 = any free,
                                  off = no 3D view; a taken port: viser takes the next free one)
+    CUFFGUARD_PUBLIC_DOCS        1: /docs and /openapi.json for anyone (default 0: for logged-in users only)
     CUFFGUARD_MAP_SCHEDULER      a Dask scheduler (tls://host:port or tcp://host:port) for strain-map jobs;
                                  default none: a job runs on this machine (its workers in a local cluster)
     CUFFGUARD_FRI_ROBOT          a KUKA robot over FRI that sessions may run on: HOST[:PORT], the robot controller's
@@ -63,6 +64,7 @@ class Settings(BaseModel):
         default=None, pattern=r"^(tcp|tls)://\S+$", description="Dask scheduler for map jobs; None: this machine"
     )
     max_upload_bytes: int = Field(default=256 * 1024 * 1024, ge=1, description="largest strain-map upload in bytes")
+    public_docs: bool = Field(default=False, description="the API docs and schema for anyone, not only logged in")
     fri_robot: FriRobot | None = Field(default=None, description="a robot over FRI; None: the stand-in only")
 
     @model_validator(mode="before")
@@ -131,6 +133,7 @@ class Settings(BaseModel):
             "web_dir": "CUFFGUARD_WEB",
             "viewer_port": "CUFFGUARD_VIEWER_PORT",
             "map_scheduler": "CUFFGUARD_MAP_SCHEDULER",
+            "public_docs": "CUFFGUARD_PUBLIC_DOCS",
             "fri_robot": "CUFFGUARD_FRI_ROBOT",
             "fri_send_period_ms": "CUFFGUARD_FRI_SEND_PERIOD_MS",
         }

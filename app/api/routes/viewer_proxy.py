@@ -27,6 +27,7 @@ from websockets.exceptions import ConnectionClosed
 from app.api.context import AppContext
 from app.api.deps import MAX_ID, ContextDep, DbDep, user_from_token
 from app.api.routes.sessions import readable
+from app.api.security_headers import viewer_page_csp
 from app.core.errors import Conflict, NotFound, ServiceError
 
 router = APIRouter(prefix="/api/sessions", tags=["viewer"])
@@ -97,6 +98,8 @@ async def viewer_page(
     async with httpx.AsyncClient(timeout=10.0) as client:
         upstream = await client.get(f"http://{UPSTREAM}:{port}/{path}", headers={"accept-encoding": "identity"})
     headers = {k: v for k, v in upstream.headers.items() if k.lower() in PASSED_HEADERS}
+    if upstream.headers.get("content-type", "").startswith("text/html"):  # its inline script, by its hash only
+        headers["content-security-policy"] = viewer_page_csp(upstream.content)
     response = Response(upstream.content, status_code=upstream.status_code, headers=headers)
     if in_query and token:
         response.set_cookie(COOKIE, token, path=_viewer_path(session_id), httponly=True, samesite="strict",

@@ -1,19 +1,24 @@
 """The browser side, served by the app: the dashboard at /, the patient view at /patient/{session_id}, their
 files under /web/ (from Settings.web_dir), and the OpenAPI docs at /docs from a Swagger UI bundled in a
-Python package (swagger-ui-bundle-v2), so they work on a clinic network with no internet access."""
+Python package (swagger-ui-bundle-v2), so they work on a clinic network with no internet access.
+
+The schema, /openapi.json, is for logged-in users (a bearer token) unless Settings.public_docs
+(CUFFGUARD_PUBLIC_DOCS=1) opens it; the /docs page is a shell (web/docs.html) that logs in first and sends the
+token with the schema request."""
 
 from __future__ import annotations
 
 from pathlib import Path
+from typing import Annotated, Any
 
 import swagger_ui_bundle
-from fastapi import APIRouter, Request
-from fastapi.openapi.docs import get_swagger_ui_html
-from fastapi.responses import FileResponse, HTMLResponse
+from fastapi import APIRouter, Depends, Request
+from fastapi.responses import FileResponse, JSONResponse
 from fastapi.staticfiles import StaticFiles
 from starlette.types import Receive, Scope, Send
 
-from app.api.deps import MAX_ID
+from app.api.context import AppContext
+from app.api.deps import MAX_ID, bearer_scheme, user_from_token
 from app.core.errors import NotFound
 
 router = APIRouter(include_in_schema=False)
@@ -53,11 +58,16 @@ def patient_view(request: Request, session_id: int) -> FileResponse:
 
 
 @router.get("/docs")
-def docs(request: Request) -> HTMLResponse:
-    return get_swagger_ui_html(
-        openapi_url=request.app.openapi_url or "/openapi.json",
-        title="cuffguard API",
-        swagger_js_url=f"{DOCS_ASSETS}/swagger-ui-bundle.js",
-        swagger_css_url=f"{DOCS_ASSETS}/swagger-ui.css",
-        swagger_favicon_url=f"{DOCS_ASSETS}/favicon-32x32.png",
-    )
+def docs(request: Request) -> FileResponse:
+    return _page(request, "docs.html")
+
+
+@router.get("/openapi.json")
+def openapi(request: Request, token: Annotated[str | None, Depends(bearer_scheme)]) -> JSONResponse:
+    """The OpenAPI schema: 401 without a valid token, unless Settings.public_docs."""
+    context: AppContext = request.app.state.context
+    if not context.settings.public_docs:
+        with context.sessions() as db:
+            user_from_token(context, db, token)
+    schema: dict[str, Any] = request.app.openapi()
+    return JSONResponse(schema)
