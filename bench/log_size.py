@@ -215,18 +215,21 @@ def main(argv: list[str] | None = None) -> int:
     shares: dict[str, int] = {}
     ticks = sum(1 for frame in rec.frames if frame[0] == "t")
     for name, scene, round_json, compression, flush_s, proto in variants:
-        t0 = time.perf_counter()
+        t0 = time.process_time()  # CPU time: the machine is shared, wall time would count the others' work
         data = _write(rec, scene, round_json, compression, flush_s, proto)
+        us = (time.process_time() - t0) / ticks * 1e6
+        if name.endswith("(before)"):
+            before_us = us
         if name.endswith("(the log)"):
-            writer_us = (time.perf_counter() - t0) / ticks * 1e6
+            writer_us = us
         duration, parts, raw = _parts(data)
         mb = {k: v / duration / 1e6 for k, v in parts.items()}
         print(f"{name:42s} {len(data) / duration / 1e6:6.3f} {mb['chunks']:7.3f} {mb['message indexes']:8.3f}"
               f" {mb['rest']:6.3f}")  # fmt: skip
         if name.endswith("(the log)"):
             shares = raw
-    print(f"\nthe log writer's work per tick (the log's variant, in this process): {writer_us:.0f} us "
-          f"(a tick is 2000 us at 500 Hz)")  # fmt: skip
+    print(f"\nthe log writer's CPU time per tick, in this process: {writer_us:.0f} us for the log, {before_us:.0f} us "
+          f"before ({writer_us / before_us:.1f}x; a tick is 2000 us at 500 Hz)")  # fmt: skip
     total = sum(shares.values())
     print("\nthe log's topics, uncompressed share (kB/s of log time):")
     for topic, n in sorted(shares.items(), key=lambda kv: -kv[1]):
