@@ -291,3 +291,38 @@ def test_foxglove_s_own_mcap_reader_opens_the_log_and_decodes_the_scene(new_log:
     assert "base->base_link" in report["tf_frames"] and "flange->arm" in report["tf_frames"]
     assert report["sphere_points"] == 45 * 36 and report["colours_in_range"]
     assert report["strain"]["threshold"] == [2.4] * 4
+
+
+def test_a_fault_in_the_scene_stops_the_scene_only(tmp_path: Path) -> None:
+    """A drawing must never end a session: the scene's topics stop, a warning event says why, the rest goes on."""
+    import io as _io
+
+    from controller.control.log_writer import LogWriter
+
+    class BrokenScene:
+        def messages(self, t_ns: int, packed: list) -> Any:
+            raise ValueError("a bad ellipse")
+
+    class Status:
+        def send(self, _: object) -> None:
+            pass
+
+    rows: dict[str, dict[str, Any]] = {
+        "/strain": {"tendons": [1.0], "combined": 1.0},
+        "/arm/actual": {"frame_id": "base"},
+    }
+    f = _io.BytesIO()
+    status: Any = Status()
+    scene: Any = BrokenScene()
+    writer = LogWriter(f, status, lambda packed: rows, scene, 0.25, 0)
+    writer.start({"start_ns": "0"}, {}, 0)
+    for k in range(10):
+        writer.frame("t", "", k * 2_000_000, [])
+    writer.finish()
+    path = tmp_path / "broken.mcap"
+    path.write_bytes(f.getvalue())
+    log = open_log(path)
+    assert log.complete and log.topics["/strain"].messages == 10
+    assert log.topics["/arm/actual"].messages == 0  # no JSON in the protobuf channel
+    (warning,) = [m for _, m in log.dicts("/events")]
+    assert warning["kind"] == "warning" and "a bad ellipse" in warning["reason"]

@@ -3,6 +3,7 @@
 Channels: the project's own topics (controller.control.messages.CHANNELS) as JSON with their pydantic JSON
 schemas, rounded to the precision of controller.control.log_precision; the 3D scene (controller.control.log_scene)
 as protobuf in Foxglove's well-known schemas. zstd chunks, flushed to the OS every `flush_interval_s` of log time.
+A fault in the scene (a drawing) stops only the scene's topics, with a warning event saying why; the session goes on.
 
 A full disk ends the session in the safe state, never silently (issue 12):
 - Before each flush the writer checks the free space of the log's file system. Below `reserve_bytes` (room for
@@ -69,6 +70,7 @@ class LogWriter:
         self.status = status
         self.builder = builder
         self.scene = scene
+        self.scene_topics = set(SCENE_CHANNELS) if scene is not None else set()  # written by the scene, not as JSON
         self.flush_ns = int(flush_interval_s * 1e9)
         self.reserve_bytes = reserve_bytes
         self.mcap = Writer(f, chunk_size=CHUNK_BYTES, compression=compression)
@@ -133,13 +135,12 @@ class LogWriter:
         if kind == "t" and self.builder is not None:
             for topic, message in self.builder(body).items():
                 channel = self.channels.get(topic)
-                if channel is not None and (self.scene is None or topic not in SCENE_CHANNELS):
+                if channel is not None and topic not in self.scene_topics:
                     if topic == "/strain" and self.threshold:
                         message = {**message, "threshold": self.threshold}
                     self.mcap.add_message(channel, t_ns, self.encode(self.round(topic, message)), t_ns)
             if self.scene is not None:
-                for topic, proto in self.scene.messages(t_ns, body):
-                    self.mcap.add_message(self.channels[topic], t_ns, proto.SerializeToString(), t_ns)
+                self._scene(t_ns, body)
         elif kind == "w":
             self.mcap.add_message(self.channels[name], t_ns, self.encode(self.round(name, body)), t_ns)
         elif kind == "a":
@@ -148,12 +149,31 @@ class LogWriter:
             if match:
                 zones = self._zones_in_force(bytes(body[1]))
                 if zones is not None and self.scene is not None:
-                    self.scene.set_zones(zones, int(match.group(1)))
+                    try:
+                        self.scene.set_zones(zones, int(match.group(1)))
+                    except Exception as exc:  # a drawing must never end a session: see _scene
+                        self._scene_failed(t_ns, exc)
         if self.last_flush is None:
             self.last_flush = t_ns
         elif t_ns - self.last_flush >= self.flush_ns:
             self.flush()
             self.last_flush = t_ns
+
+    def _scene(self, t_ns: int, packed: list) -> None:
+        assert self.scene is not None
+        try:
+            messages = [(topic, proto.SerializeToString()) for topic, proto in self.scene.messages(t_ns, packed)]
+        except Exception as exc:  # a fault in the 3D scene (a drawing) must not end the session: the rest goes on
+            self._scene_failed(t_ns, exc)
+            return
+        for topic, data in messages:
+            self.mcap.add_message(self.channels[topic], t_ns, data, t_ns)
+
+    def _scene_failed(self, t_ns: int, exc: Exception) -> None:
+        """The scene stops (its topics end here), said in the log's events; the session's own topics go on."""
+        self.scene = None
+        event = {"kind": "warning", "state": "", "reason": f"the log's 3D scene stopped: {exc!r}", "detail": ""}
+        self.mcap.add_message(self.channels["/events"], t_ns, self.encode(event), t_ns)
 
     def _zones_in_force(self, data: bytes) -> dict[str, Any] | None:
         """A zone set's JSON: its threshold per tendon becomes /strain's `threshold`."""
