@@ -111,7 +111,7 @@ MUTANTS: tuple[Mutant, ...] = (
     Mutant(
         "joint-speed-check-removed",
         "controller/control/loop.py",
-        "            if dq_bound is not None and (np.abs(dq) > dq_bound).any():",
+        "            if (np.abs(dq) > dq_bound).any():",
         "            if False:",
         (SB + "test_a_joint_speed_just_above_twice_the_rated_one_stops_at_once",),
         "a measured joint speed above twice the rated one is a bad measurement: stop at once, no hold on it",
