@@ -169,17 +169,15 @@ def test_a_clean_session_ends_normally_with_a_complete_log(tmp_path: Path, simul
     ("flags", "counter"),
     [
         (("--loss", "1", "--fault-seed", "3"), "lost"),
-        (("--duplicate", "5"), "duplicates"),
+        (("--duplicate", "5", "--delay-ms", "1", "--jitter-ms", "0.5"), "duplicates"),  # and delays within the period
         (("--reorder", "2"), "out_of_order"),
-        (("--delay-ms", "1", "--jitter-ms", "0.5"), None),
     ],
 )
 def test_short_losses_and_delays_are_survived_and_counted(tmp_path: Path, flags: tuple[str, ...], counter: str) -> None:
     run = fri_session(tmp_path, 4.0, *flags)
     assert run.returncode == 0 and "session ended (duration)" in run.output, (run.output, run.emulator)
     assert_complete(run)
-    if counter is not None:
-        assert link(run)[-1][counter] > 0, link(run)[-1]
+    assert link(run)[-1][counter] > 0, link(run)[-1]
 
 
 @pytest.mark.parametrize(
