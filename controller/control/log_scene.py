@@ -8,7 +8,8 @@ Topics (frame ids: "base" is the robot base frame and the root of every chain):
 - /arm/actual, /arm/reference (foxglove.PoseInFrame, in "base", every tick): the arm frame's pose and its reference.
 - /scene/arm (foxglove.SceneUpdate, SCENE_HZ): the upper arm, shoulder to elbow (white when safe, orange in a
   zone), and the reference elbow (a small sphere).
-- /scene/strain_sphere (foxglove.SceneUpdate, at the start and whenever the nearest map or the zones change): the
+- /scene/strain_sphere (foxglove.SceneUpdate, at the start and when the nearest map or the zones change, at most
+  SPHERE_MAX_HZ; the latest is always drawn within 0.5 s): the
   elbow positions of every (PE, SE) pose of the nearest AR map on the sphere of the upper-arm length around the
   shoulder, a mesh coloured by strain over its threshold (blue-green-yellow below, orange-red above), greyed inside
   the unsafe zones, with each zone's outline drawn on it.
@@ -40,6 +41,7 @@ from google.protobuf.message import Message
 
 from controller.shoulder import ShoulderFrame
 
+SPHERE_MAX_HZ = 2.0  # the strain sphere is drawn again at most this often (an arm sweeping AR passes 4 maps a second)
 SCENE_HZ = 30.0  # the 3D scene's rate, as the live 3D view redraws (the control loop's own topics keep every tick)
 ROOT_FRAME = "base"
 URDF_ATTACHMENT = "iiwa7_brace.urdf"
@@ -148,6 +150,7 @@ class SceneBuilder:
         self._data: Any = None  # the robot's Pinocchio data (made in the writer process)
         self._period_ns = round(1e9 / SCENE_HZ)
         self._next_ns: int | None = None
+        self._sphere_next_ns = 0  # the sphere is drawn again from then on
 
     def set_zones(self, zones: Mapping[str, Any], version: int) -> None:
         """A zone set (its JSON dict) in force from now, with its version: the sphere is drawn again, coloured by
@@ -186,8 +189,9 @@ class SceneBuilder:
         if first:
             yield "/scene/robot", self._robot_scene(t_ns)
         nearest = max(maps, key=lambda m: m[2])[0]  # [index, ar, weight, pe, se, unsafe]: the heavier map
-        if self._drawn != (nearest, self._zones_version):
+        if self._drawn != (nearest, self._zones_version) and t_ns >= self._sphere_next_ns:
             self._drawn = (nearest, self._zones_version)
+            self._sphere_next_ns = t_ns + round(1e9 / SPHERE_MAX_HZ)
             yield "/scene/strain_sphere", self._strain_sphere(t_ns, int(nearest))
 
     def _frames(self, t_ns: int, q: list[float], p_ref: list[float], q_ref: np.ndarray) -> FrameTransforms:
