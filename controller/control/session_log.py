@@ -1,7 +1,8 @@
 """The MCAP session log, written by the control process's own log writer, every tick.
 
-Channels: one per topic of controller.control.messages.CHANNELS, JSON-encoded, with the pydantic model's JSON
-schema as the channel schema (Foxglove and the `mcap` Python reader open them). Log times are integer
+Channels: the topics of controller.control.messages.CHANNELS as JSON with their pydantic models' JSON schemas
+(rounded: controller.control.log_precision), and the 3D scene in Foxglove's protobuf schemas
+(controller.control.log_scene); docs/logs.md lists them. Log times are integer
 nanoseconds: the session's start (UTC, time.time_ns) plus the backend's clock, so simulated sessions that run
 faster than real time keep their own time base. Session metadata (profile, threshold, maps hash, software
 version, ...) is an MCAP metadata record "session"; the zone sets in force are attachments.
