@@ -138,3 +138,13 @@ def test_https_with_certificates_given_to_uvicorn(https_server: tuple[ServerProc
     _check(answer)
     with pytest.raises(httpx.HTTPError):  # plain HTTP on the HTTPS port is not served
         httpx.get(proc.url.replace("https://", "http://") + "/", timeout=5)
+
+
+def test_a_certificate_without_its_key_is_refused(tmp_path: Path) -> None:
+    import subprocess
+    import sys
+
+    cmd = [sys.executable, "-m", "app.cli", "serve", "--data", str(tmp_path / "d"), "--ssl-certfile", "cert.pem"]
+    done = subprocess.run(cmd, capture_output=True, text=True, timeout=60)
+    assert done.returncode == 2 and "--ssl-certfile and --ssl-keyfile go together" in done.stderr + done.stdout
+    assert not (tmp_path / "d").exists()  # refused before anything was made
