@@ -6,7 +6,8 @@
 Each seed runs one simulated session (MuJoCo stand-in, demo patient and maps, free mode, 500 Hz, not real time)
 and prints one markdown row (docs/control.md): how it ended (the safe state and its reason, or the duration),
 the peak joint speed as a ratio to the joint's rated speed (and which joint; the safe state is entered above 2),
-the closest any joint came to its position limit (deg, and which joint), the smallest manipulability
+the closest any joint came to its position limit (deg, and which joint; negative: past it, into MuJoCo's soft
+limit), the joints that came within 1 deg of a limit, the smallest manipulability
 sqrt(det(J J^T)) of the arm frame's Jacobian, and the time guided (unsafe, so guided by the law). A session is
 two processes (the loop and its log writer), so the default of one job keeps to the machine's two cores.
 --no-null-space runs the law without its null-space torque, as it was before issue 11.
@@ -77,6 +78,7 @@ def run_seed(seed: int, duration_s: float, threshold: float, null_space: bool, f
         "peak_speed_joint": f"A{k_speed[1] + 1}",
         "closest_limit_deg": math.degrees(float(distance[k_limit])),
         "closest_limit_joint": f"A{k_limit[1] + 1}",
+        "closest_limit_per_joint_deg": np.degrees(distance.min(axis=0)).round(2).tolist(),
         "min_manipulability": float(min(w)),
         "guided_s": summary["guidance"]["time_guided_s"],
         "wall_s": wall_s,
@@ -84,10 +86,13 @@ def run_seed(seed: int, duration_s: float, threshold: float, null_space: bool, f
 
 
 def row(r: dict[str, Any]) -> str:
+    per_joint = r["closest_limit_per_joint_deg"]
+    at_limit = ", ".join(f"A{j + 1}" for j, d in enumerate(per_joint) if d < 1.0)
     end = f"safe state at {r['duration_s']:.1f} s: {r['reason']}" if r["safe_state"] else "no (duration)"
     return (
         f"| {r['seed']} | {end} | {r['peak_speed_ratio']:.2f} ({r['peak_speed_joint']}) "
-        f"| {r['closest_limit_deg']:.1f} ({r['closest_limit_joint']}) | {r['min_manipulability']:.4f} "
+        f"| {r['closest_limit_deg']:.1f} ({r['closest_limit_joint']}) | {at_limit or '-'} "
+        f"| {r['min_manipulability']:.4f} "
         f"| {r['guided_s']:.1f} |"
     )
 
@@ -110,8 +115,9 @@ def main() -> int:
     parser.add_argument("--no-null-space", action="store_true", help="the law without its null-space torque")
     parser.add_argument("--json", type=Path, help="write the figures here")
     args = parser.parse_args()
-    print("| seed | safe state | peak joint speed / rated | closest to a limit, deg | min manipulability | guided s |")
-    print("|---|---|---|---|---|---|")
+    print("| seed | safe state | peak joint speed / rated | closest to a limit, deg | within 1 deg of a limit "
+          "| min manipulability | guided s |")  # fmt: skip
+    print("|---|---|---|---|---|---|---|")
     results: list[dict[str, Any]] = []
     with tempfile.TemporaryDirectory() as tmp, ProcessPoolExecutor(max_workers=args.jobs) as pool:
         futures = [

@@ -16,9 +16,12 @@ from pydantic import ValidationError
 
 from controller.control.config import PatientPlacement, SessionConfig
 from controller.control.null_space import (
+    ALIGNING_JOINTS,
+    START_DELAY_S,
     NullSpaceConfig,
     NullSpaceController,
     NullSpaceError,
+    alignment_torque,
     dynamically_consistent_projection,
     joint_limit_torque,
     log_manipulability_gradient,
@@ -66,7 +69,7 @@ def mobility(q: np.ndarray) -> float:
 @given(joint_positions, joint_speeds, joint_positions)
 def test_the_null_space_torque_does_no_work_in_task_space(q: np.ndarray, dq: np.ndarray, posture: np.ndarray) -> None:
     """J M^-1 tau_ns = 0 (to rounding) wherever the projector is undamped; finite and capped everywhere."""
-    ns = NullSpaceController(ROBOT, NullSpaceConfig(posture_deg=tuple(np.degrees(posture))))
+    ns = NullSpaceController(ROBOT, NullSpaceConfig(start_ramp_s=0.0, posture_deg=tuple(np.degrees(posture))))
     tau = ns(q, dq, ROBOT.arm_jacobian(q)).tau
     assert np.isfinite(tau).all() and np.abs(tau).max() <= DEFAULT.torque_max_nm * (1 + 1e-12)
     if mobility(q) >= DEFAULT.mobility_min:
@@ -107,7 +110,7 @@ def test_the_static_projector_would_push_the_patient() -> None:
 
 def test_at_a_task_singularity_the_torque_stays_finite_and_capped() -> None:
     """The arm straight (joint 4 at 0, joints 1 and 3, 5 and 7 aligned): the damped inverse keeps it bounded."""
-    ns = NullSpaceController(ROBOT, NullSpaceConfig(posture_deg=(30, 20, -30, 40, 20, 30, 10)))
+    ns = NullSpaceController(ROBOT, NullSpaceConfig(start_ramp_s=0.0, posture_deg=(30, 20, -30, 40, 20, 30, 10)))
     for q in (np.zeros(7), np.radians([0, 1e-6, 0, 1e-6, 0, 1e-6, 0]), np.radians([20, 0, 0, 0, 0, 0, 5])):
         assert mobility(q) < DEFAULT.mobility_min
         r = ns(q, np.full(7, 0.3), ROBOT.arm_jacobian(q))
@@ -127,7 +130,10 @@ def test_near_a_limit_the_null_space_pushes_the_joint_away(q: np.ndarray, i: int
     margin = math.radians(DEFAULT.limit_margin_deg)
     q = q.clip(Q_LOWER + margin, Q_UPPER - margin)  # the other joints outside their bands
     q[i] = Q_UPPER[i] - depth * margin if upper else Q_LOWER[i] + depth * margin
-    ns = NullSpaceController(ROBOT, NullSpaceConfig(posture_deg=tuple(np.degrees(q)), manipulability_gain_nm=0.0))
+    only_limits = NullSpaceConfig(
+        start_ramp_s=0.0, posture_deg=tuple(np.degrees(q)), manipulability_gain_nm=0.0, alignment_stiffness_nm_rad=0.0
+    )
+    ns = NullSpaceController(ROBOT, only_limits)
     J = ROBOT.arm_jacobian(q)
     r = ns(q, np.zeros(7), J)
     ddq = ROBOT.mass_inverse(q) @ r.tau  # from rest: the joint accelerations the torque gives
@@ -137,6 +143,26 @@ def test_near_a_limit_the_null_space_pushes_the_joint_away(q: np.ndarray, i: int
     if abs(n[i]) > 0.1 and mobility(q) >= DEFAULT.mobility_min and depth < 0.9:
         assert ddq[i] * away > 0.0
     assert r.limit_distance_rad == pytest.approx(min((q - Q_LOWER).min(), (Q_UPPER - q).min()))
+
+
+@settings(max_examples=100)
+@given(joint_positions, st.sampled_from(ALIGNING_JOINTS), st.floats(-0.4, 0.4))
+def test_near_an_alignment_the_null_space_pushes_the_joint_away_from_zero(q: np.ndarray, i: int, x: float) -> None:
+    """Joint 2 or 6 within the alignment margin of 0 (joints 1 and 3, or 5 and 7, nearly on one axis), at rest
+    at its posture: the null-space torque never accelerates it toward 0."""
+    margin = math.radians(DEFAULT.limit_margin_deg)
+    q = q.clip(Q_LOWER + margin, Q_UPPER - margin)
+    for j in ALIGNING_JOINTS:  # the other aligning joint outside its band
+        q[j] = q[j] if abs(q[j]) > math.radians(DEFAULT.alignment_margin_deg) else math.radians(40.0)
+    q[i] = x
+    ns = NullSpaceController(
+        ROBOT, NullSpaceConfig(start_ramp_s=0.0, posture_deg=tuple(np.degrees(q)), manipulability_gain_nm=0.0)
+    )
+    ddq = ROBOT.mass_inverse(q) @ ns(q, np.zeros(7), ROBOT.arm_jacobian(q)).tau
+    assert ddq[i] * math.copysign(1.0, x) >= -1e-9 * max(1.0, np.abs(ddq).max())
+    tau = alignment_torque(q, math.radians(DEFAULT.alignment_margin_deg), DEFAULT.alignment_stiffness_nm_rad)
+    assert (tau[i] == 0.0) == (abs(x) >= math.radians(DEFAULT.alignment_margin_deg) or x == 0.0)
+    assert np.count_nonzero(tau) <= 1
 
 
 def test_the_limit_spring_is_zero_outside_the_margin_and_grows_towards_the_limit() -> None:
@@ -173,9 +199,32 @@ def test_near_a_singularity_the_null_space_raises_the_manipulability(q: np.ndarr
     q = q.clip(Q_LOWER + 0.3, Q_UPPER - 0.3)  # out of the limit bands
     J = ROBOT.arm_jacobian(q)
     _, grad = log_manipulability_gradient(J)
-    ns = NullSpaceController(ROBOT, NullSpaceConfig(posture_deg=tuple(np.degrees(q)), manipulability_min=0.5))
+    ns = NullSpaceController(
+        ROBOT,
+        NullSpaceConfig(
+            start_ramp_s=0.0, posture_deg=tuple(np.degrees(q)), manipulability_min=0.5, alignment_stiffness_nm_rad=0.0
+        ),
+    )
     ddq = ROBOT.mass_inverse(q) @ ns(q, np.zeros(7), J).tau
     assert grad @ ddq >= -1e-9 * max(1.0, np.abs(grad).max())
+
+
+def test_after_a_reset_the_torque_waits_then_ramps_in() -> None:
+    """Zero for START_DELAY_S (while the guard ramps the arm's weight in), then linear over start_ramp_s, so the
+    guard's per-joint rate limit never clips it (which would turn it into a push on the arm)."""
+    q = np.radians([10.0, 40.0, -20.0, -80.0, 30.0, 50.0, 10.0])
+    posture = tuple(np.degrees(q) + 5.0)
+    ns = NullSpaceController(ROBOT, NullSpaceConfig(posture_deg=posture, start_ramp_s=1.0), dt=0.002)
+    J = ROBOT.arm_jacobian(q)
+    peaks = np.array([np.abs(ns(q, np.zeros(7), J).tau).max() for _ in range(700)])  # 1.4 s
+    full = np.abs(
+        NullSpaceController(ROBOT, NullSpaceConfig(posture_deg=posture, start_ramp_s=0.0))(q, np.zeros(7), J).tau
+    ).max()
+    assert full > 0.1 and (peaks[: int(START_DELAY_S / 0.002)] == 0.0).all()
+    assert peaks[350] == pytest.approx(full * (0.7 - START_DELAY_S) / 1.0, rel=0.02)  # at 0.7 s: half way
+    assert np.allclose(peaks[650:], full) and np.diff(peaks).max() <= full * 0.002 / 1.0 + 1e-12
+    ns.reset()
+    assert np.abs(ns(q, np.zeros(7), J).tau).max() == 0.0  # and again after a reset
 
 
 def test_a_non_finite_input_raises_a_controller_error() -> None:
@@ -190,9 +239,9 @@ def test_a_non_finite_input_raises_a_controller_error() -> None:
 
 def test_the_config_refuses_a_posture_outside_the_limits_and_non_finite_gains() -> None:
     with pytest.raises(ValidationError, match="joint A4"):
-        NullSpaceConfig(posture_deg=(0, 0, 0, 125, 0, 0, 0))
+        NullSpaceConfig(start_ramp_s=0.0, posture_deg=(0, 0, 0, 125, 0, 0, 0))
     with pytest.raises(ValidationError):
-        NullSpaceConfig(posture_deg=(0, 0, 0, math.nan, 0, 0, 0))
+        NullSpaceConfig(start_ramp_s=0.0, posture_deg=(0, 0, 0, math.nan, 0, 0, 0))
     with pytest.raises(ValidationError):
         NullSpaceConfig(stiffness_nm_rad=math.inf)
     with pytest.raises(ValidationError):
@@ -220,13 +269,13 @@ def _config(tmp_path: Path, **overrides: object) -> SessionConfig:
 def test_the_null_space_parameters_reach_the_control_law(tmp_path: Path) -> None:
     maps = StrainMapSet.load(DEMO / "strainmaps.npz")
     posture = (10.0, 30.0, 0.0, -60.0, 0.0, 45.0, 0.0)
-    ns = NullSpaceConfig(posture_deg=posture, stiffness_nm_rad=7.0, damping_nm_s_rad=3.0, limit_margin_deg=12.0,
-                         torque_max_nm=6.0)  # fmt: skip
+    ns = NullSpaceConfig(enabled=True, posture_deg=posture, stiffness_nm_rad=7.0, damping_nm_s_rad=3.0,
+                         limit_margin_deg=12.0, torque_max_nm=6.0)  # fmt: skip
     law = build_controller(_config(tmp_path, null_space=ns.model_dump()), maps, ROBOT)
     assert law.null_space is not None and law.null_space.config == ns
     assert np.allclose(np.asarray(law.null_space.posture), np.radians(posture))
     assert build_controller(_config(tmp_path, null_space={"enabled": False}), maps, ROBOT).null_space is None
-    assert _config(tmp_path).null_space == NullSpaceConfig()  # on by default
+    assert _config(tmp_path).null_space == NullSpaceConfig() and not NullSpaceConfig().enabled  # off by default
 
 
 def test_the_posture_converges_in_simulation_and_the_task_wrench_stays_the_arms_weight(tmp_path: Path) -> None:
@@ -243,7 +292,16 @@ def test_the_posture_converges_in_simulation_and_the_task_wrench_stays_the_arms_
     n = np.linalg.svd(ROBOT.arm_jacobian(q0))[2][-1]
     posture = q0 + math.radians(20.0) * n / np.abs(n).max()
     assert mobility(q0) >= DEFAULT.mobility_min
-    cfg = _config(tmp_path, null_space={"posture_deg": tuple(np.degrees(posture))})
+    # stiffer and less damped than the defaults (3 Nm/rad, 15 Nm s/rad: an overdamped 5 s), to converge in 3 s;
+    # no alignment spring (this start has q6 within its band, which would move the equilibrium off the posture)
+    gains = {
+        "enabled": True,
+        "stiffness_nm_rad": 10.0,
+        "damping_nm_s_rad": 5.0,
+        "torque_max_nm": 10.0,
+        "alignment_stiffness_nm_rad": 0,
+    }
+    cfg = _config(tmp_path, null_space={"posture_deg": tuple(np.degrees(posture)), **gains})
     backend = make_backend(cfg)
     law = build_controller(cfg, StrainMapSet.load(DEMO / "strainmaps.npz"), ROBOT)
 

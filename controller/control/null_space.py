@@ -5,12 +5,15 @@ The task (the arm frame's pose, 6-D) leaves one joint-space direction free: the 
 elbow about the shoulder-wrist line. Nothing held it before, and the patient's moves drove it (joint 3 at twice
 its rated speed with joint 5 at its limit in the `explore` scenario). Every tick:
 
-    tau_0  = K (q_p - q) - D dq + tau_limits(q) + tau_manip(q)        joint space, Nm
+    tau_0  = K (q_p - q) - D dq + tau_limits(q) + tau_align(q) + tau_manip(q)        joint space, Nm
     tau_ns = N^T tau_0,   N^T = I - J^T Lambda J M^-1,   Lambda = (J M^-1 J^T)^-1
 
 - posture q_p: configured, or the joint configuration at the first tick after reset() (the session's start);
 - tau_limits: a spring from `limit_margin_deg` before each position limit, growing towards the limit
   (limit_stiffness (margin - distance), pushing away), zero elsewhere;
+- tau_align: the same spring within `alignment_margin_deg` of q2 = 0 and q6 = 0, where joints 1 and 3 (5 and 7)
+  align and the task needs them to turn fast against each other (the `explore` failure), pushing to the side
+  the joint is on (its sign ramped in over +-3 deg about 0, so that the torque is continuous);
 - tau_manip: the gradient of the potential 1/2 k (ln(w_0 / w))^2 while the manipulability
   w = sqrt(det(J J^T)) is below w_0 (zero above): it steers the self-motion away from singular configurations
   (joints 2 or 6 near 0, where two axes align). The gradient of ln w is exact (log_manipulability_gradient);
@@ -22,7 +25,10 @@ its rated speed with joint 5 at its limit in the `explore` scenario). Every tick
   masses, 1/kg and 1/(kg m^2)) become mu / (mu^2 + lambda^2), lambda^2 = lambda_max^2 (1 - (mu_min / eps)^2)
   when mu_min < eps and 0 otherwise, so the projector is exact away from singularities and bounded at them;
 - tau_ns is scaled as a whole (direction kept, so still no work in task space) to at most torque_max_nm on any
-  joint; the command guard's limits then apply to the sum of task and null-space torques as before.
+  joint; the command guard's limits then apply to the sum of task and null-space torques as before;
+- after reset() (a session's start) tau_ns is zero for START_DELAY_S, while the guard's rate limit ramps the arm's
+  weight in, and then ramps in over start_ramp_s: the guard clips joints one by one, which would turn a
+  null-space torque arriving at once into a push on the arm (a passive arm drifted 17 mm/s after such a start).
 
 A non-finite value raises NullSpaceError (a ControllerError: the control process enters its safe state).
 """
@@ -51,17 +57,22 @@ class NullSpaceConfig(BaseModel):
 
     model_config = ConfigDict(extra="forbid", frozen=True)
 
-    enabled: bool = True  # False: no null-space torque at all (the law as it was before, for comparison)
+    # off by default: with it, the robot's own velocity-product forces as the elbow turns (0.6 N) make the
+    # stand-in's passive, weightless arm drift (docs/control.md, 'The arm's null space'); on: the law below
+    enabled: bool = False
     posture_deg: JointVector | None = None  # (7,) deg within the joint limits; None: the session's start
-    stiffness_nm_rad: Annotated[float, Field(ge=0, le=100)] = 10.0  # posture
-    damping_nm_s_rad: Annotated[float, Field(ge=0, le=50)] = 5.0
+    stiffness_nm_rad: Annotated[float, Field(ge=0, le=100)] = 3.0  # posture
+    damping_nm_s_rad: Annotated[float, Field(ge=0, le=50)] = 15.0  # a null-space speed of at most torque_max / D
     limit_margin_deg: Annotated[float, Field(gt=0, le=45)] = 15.0  # band before each limit where the spring acts
     limit_stiffness_nm_rad: Annotated[float, Field(ge=0, le=500)] = 40.0
+    alignment_margin_deg: Annotated[float, Field(gt=0, le=60)] = 25.0  # band about q2 = 0 and q6 = 0
+    alignment_stiffness_nm_rad: Annotated[float, Field(ge=0, le=500)] = 30.0
     manipulability_min: Annotated[float, Field(gt=0, le=1)] = 0.02  # w_0 (mixed units: m^3 rad^3 per ...)
     manipulability_gain_nm: Annotated[float, Field(ge=0, le=50)] = 2.0  # k
     mobility_min: Annotated[float, Field(gt=0, le=10)] = 0.002  # eps: smallest eigenvalue of J M^-1 J^T undamped
     damping_max: Annotated[float, Field(gt=0, le=10)] = 0.002  # lambda_max, same units as the eigenvalues
-    torque_max_nm: Annotated[float, Field(gt=0, le=40)] = 10.0  # largest null-space torque on any joint
+    torque_max_nm: Annotated[float, Field(gt=0, le=40)] = 5.0  # largest null-space torque on any joint
+    start_ramp_s: Annotated[float, Field(ge=0, le=10)] = 1.0  # after START_DELAY_S, from zero to full
 
     @model_validator(mode="after")
     def _posture_within_limits(self) -> NullSpaceConfig:
@@ -75,6 +86,9 @@ class NullSpaceConfig(BaseModel):
                     f"({math.degrees(Q_LOWER[i]):.0f}, {math.degrees(Q_UPPER[i]):.0f}) deg"
                 )
         return self
+
+
+START_DELAY_S = 0.2  # s after reset() with no null-space torque (the guard ramps the arm's weight in over ~0.1 s)
 
 
 class JointDynamics(Protocol):
@@ -127,6 +141,21 @@ def joint_limit_torque(q: np.ndarray, lower: np.ndarray, upper: np.ndarray, marg
     return k * (np.maximum(margin - (q - lower), 0.0) - np.maximum(margin - (upper - q), 0.0))
 
 
+ALIGNING_JOINTS = (1, 5)  # A2 and A6 (0-based): at 0, A1 and A3 (A5 and A7) share an axis
+_ALIGN_RAMP_RAD = math.radians(3.0)
+
+
+def alignment_torque(q: np.ndarray, margin: float, k: float) -> np.ndarray:
+    """(n,) Nm: k (margin - |q_i|) away from q_i = 0 for the aligning joints within margin (rad) of 0, its sign
+    that of q_i (ramped linearly over +-3 deg about 0, so continuous), zero elsewhere."""
+    tau = np.zeros(q.shape[0])
+    for i in ALIGNING_JOINTS:
+        x = float(q[i])
+        if abs(x) < margin:
+            tau[i] = k * (margin - abs(x)) * min(max(x / _ALIGN_RAMP_RAD, -1.0), 1.0)
+    return tau
+
+
 def dynamically_consistent_projection(
     tau0: np.ndarray, J: np.ndarray, Minv: np.ndarray, mobility_min: float, damping_max: float
 ) -> np.ndarray:
@@ -142,12 +171,16 @@ def dynamically_consistent_projection(
 
 
 class NullSpaceController:
-    """The null-space torque of each tick (module docstring). dynamics: M(q)^-1; config: NullSpaceConfig."""
+    """The null-space torque of each tick (module docstring). dynamics: M(q)^-1; config: NullSpaceConfig;
+    dt: the control period (s), for the start ramp."""
 
-    def __init__(self, dynamics: JointDynamics, config: NullSpaceConfig | None = None) -> None:
+    def __init__(self, dynamics: JointDynamics, config: NullSpaceConfig | None = None, dt: float = 0.002) -> None:
         self.dynamics = dynamics
+        self.dt = float(dt)
+        self._elapsed_s = 0.0
         self.config = c = config or NullSpaceConfig()
         self.margin = math.radians(c.limit_margin_deg)
+        self.alignment_margin = math.radians(c.alignment_margin_deg)
         self._configured = None if c.posture_deg is None else np.radians(np.array(c.posture_deg, dtype=float))
         self._posture: np.ndarray | None = self._configured
 
@@ -159,6 +192,7 @@ class NullSpaceController:
     def reset(self) -> None:
         """A new session: the posture is the configured one, or the next tick's joint configuration."""
         self._posture = self._configured
+        self._elapsed_s = 0.0
 
     def __call__(self, q: np.ndarray, dq: np.ndarray, J: np.ndarray) -> NullSpaceTorque:
         """The null-space torque at joint positions q (7,) rad, velocities dq (7,) rad/s, task Jacobian J (6, 7)."""
@@ -171,6 +205,7 @@ class NullSpaceController:
             self._posture = q.copy()
         tau0 = c.stiffness_nm_rad * (self._posture - q) - c.damping_nm_s_rad * dq
         tau0 += joint_limit_torque(q, Q_LOWER, Q_UPPER, self.margin, c.limit_stiffness_nm_rad)
+        tau0 += alignment_torque(q, self.alignment_margin, c.alignment_stiffness_nm_rad)
         w = math.sqrt(max(float(np.linalg.det(J @ J.T)), 0.0))
         if w < c.manipulability_min:  # the gradient (about 30 us) only where the potential acts
             w, grad_ln_w = log_manipulability_gradient(J)
@@ -179,8 +214,13 @@ class NullSpaceController:
         peak = float(np.abs(tau).max())
         if not math.isfinite(peak):
             raise NullSpaceError(f"null-space torque not finite at q = {q.tolist()} rad")
+        ramp = self._elapsed_s - START_DELAY_S
+        gain = (1.0 if ramp >= c.start_ramp_s else max(ramp, 0.0) / c.start_ramp_s) if c.start_ramp_s > 0 else 1.0
+        self._elapsed_s += self.dt
         scaled = peak > c.torque_max_nm
         if scaled:
             tau *= c.torque_max_nm / peak
+        if gain < 1.0:
+            tau *= gain
         distance = float(min((q - Q_LOWER).min(), (Q_UPPER - q).min()))
         return NullSpaceTorque(tau, w, distance, scaled)

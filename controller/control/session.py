@@ -101,7 +101,7 @@ def build_controller(config: SessionConfig, maps: StrainMapSet, robot: Any) -> S
         dt=config.dt,
         arm_gravity=lambda R, pos: arm_gravity_wrench(R, pos, segments),
         offset_rate_deg_s=config.offset_rate_deg_s,
-        null_space=NullSpaceController(robot, config.null_space) if config.null_space.enabled else None,
+        null_space=NullSpaceController(robot, config.null_space, config.dt) if config.null_space.enabled else None,
     )
 
 
