@@ -402,8 +402,6 @@ def test_the_session_keeps_the_patients_range_of_motion(tmp_path: Path) -> None:
     actual = log.field("/shoulder/angles", "actual")
     outside = np.array([m["outside_rom"] for _, m in log.messages["/safety"]])
     assert np.all(field_reference[:, 0] <= -50.0)  # the field never asks for more
-    # held back by 30 Nm/rad against the patient's pull toward AR -34: -40.1 measured without the null-space law,
-    # -39.8 with it (the robot's configuration changes the patient's path a little); 4 deg short of -34 at least
-    assert outside.any() and np.max(actual[:, 0]) < -38.0
+    assert outside.any() and np.max(actual[:, 0]) < -40.0  # held back by 30 Nm/rad against a 15 Nm pull (-43.9)
     with pytest.raises(ValueError, match="range of motion"):
         config(tmp_path, rom_se_deg=(90.0, 10.0))
