@@ -18,6 +18,7 @@ from controller.backends.mujoco_backend import MujocoBackend
 from controller.control.backend_options import MujocoOptions
 from controller.control.config import PatientPlacement, SessionConfig
 from controller.control.log_reader import read_log
+from controller.control.null_space import NullSpaceConfig, NullSpaceController
 from controller.control.records import TickMessageBuilder, pack_tick
 from controller.control.session import build_controller, run_session
 from controller.control.session_log import SessionLog
@@ -64,6 +65,8 @@ def bench_control(runs: int, quick: bool = False) -> None:
         shoulder, field, impedance = controller.shoulder, controller.field, controller.impedance
         log = SessionLog(folder / "bench.mcap", {"bench": "1"}, builder=TickMessageBuilder(controller.probe, shoulder))
         zero = np.zeros(6)
+        null_space = NullSpaceController(robot, NullSpaceConfig(enabled=True, start_ramp_s=0.0), cfg.dt)
+        jacobians = [robot.arm_jacobian(q) for q, _ in states]
 
         def kinematics(k: np.ndarray) -> None:
             q, _ = states[int(k[0])]
@@ -112,6 +115,7 @@ def bench_control(runs: int, quick: bool = False) -> None:
             "log: pack + send to the writer": logging,
             "log: build messages (writer process)": building,
             "whole step (tick + logging)": whole,
+            "null-space torque (off by default)": lambda k: null_space(*states[int(k[0])], jacobians[int(k[0])]),
         }
         print(f"\n== control step on {len(states)} states of an exp3 session on {label}, {runs} runs")
         print("   (targets: whole step <= 100 us median, <= 250 us p99)")
