@@ -4,6 +4,7 @@ messages    the telemetry and log message types (pydantic, one source for MCAP s
 modes       exercise modes (free, fixed_ar, fixed_position) as constraints on the safety input and reference
 guard       the command guard every joint-torque command passes through
 law         the control law: SafetyController, (robot state, dt) -> joint torque command and everything to log
+null_space  the arm's self-motion (7 joints, 6-D task): posture, damping, limit and alignment springs, projected
 session_log the MCAP session log (its writer process: log_writer; the scene in Foxglove schemas: log_scene;
             the precision kept: log_precision), chunked, readable after a kill, safe on a full disk
 log_reader  reading a session log back for the summary (controller.logs: the researchers API)
