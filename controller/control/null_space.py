@@ -16,7 +16,8 @@ its rated speed with joint 5 at its limit in the `explore` scenario). Every tick
   the joint is on (its sign ramped in over +-3 deg about 0, so that the torque is continuous);
 - tau_manip: the gradient of the potential 1/2 k (ln(w_0 / w))^2 while the manipulability
   w = sqrt(det(J J^T)) is below w_0 (zero above): it steers the self-motion away from singular configurations
-  (joints 2 or 6 near 0, where two axes align). The gradient of ln w is exact (log_manipulability_gradient);
+  (where J loses rank: the arm stretched, or joints 2 and 6 both at 0). The gradient of ln w is exact
+  (log_manipulability_gradient);
 - the projector is Khatib's dynamically consistent one: J M^-1 N^T = 0, so tau_ns gives the arm frame no
   acceleration and the patient in the brace feels none of it. The static projector I - J^T (J^+)^T only rules out
   a force at rest: its torque still accelerates the arm frame through the robot's inertia, felt as a push
@@ -28,7 +29,11 @@ its rated speed with joint 5 at its limit in the `explore` scenario). Every tick
   joint; the command guard's limits then apply to the sum of task and null-space torques as before;
 - after reset() (a session's start) tau_ns is zero for START_DELAY_S, while the guard's rate limit ramps the arm's
   weight in, and then ramps in over start_ramp_s: the guard clips joints one by one, which would turn a
-  null-space torque arriving at once into a push on the arm (a passive arm drifted 17 mm/s after such a start).
+  null-space torque arriving at once into a push on the arm.
+
+Off by default (NullSpaceConfig.enabled): as the elbow turns, the robot's own velocity-product forces (J-dot dq,
+C dq), which this law leaves uncompensated, push the patient's arm (0.6 N measured in the stand-in; its passive,
+weightless arm drifts with them): docs/control.md, "The arm's null space".
 
 A non-finite value raises NullSpaceError (a ControllerError: the control process enters its safe state).
 """
