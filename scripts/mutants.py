@@ -358,13 +358,13 @@ MUTANTS: tuple[Mutant, ...] = (
     ),
     Mutant(
         "log-never-flushed",
-        "controller/control/session_log.py",
-        "                    mcap.flush()\n                    last_flush = t_ns",
-        "                    last_flush = t_ns",
+        "controller/control/log_writer.py",
+        "            self.flush()\n            self.last_flush = t_ns",
+        "            self.last_flush = t_ns",
         (SB + "test_a_kill_loses_at_most_the_last_quarter_second_of_the_log[True]",),
         "a kill of the whole process group loses at most the last quarter second of the log: the writer flushes "
-        "every 0.25 s of log time (and its chunks, 256 KiB, are small enough to close within it: both go here)",
-        more=(("chunk_size=256 * 1024,", "chunk_size=64 * 1024 * 1024,"),),
+        "every 0.25 s of log time (and its chunks, 1 MiB uncompressed, close at each flush: both go here)",
+        more=(("CHUNK_BYTES = 1024 * 1024", "CHUNK_BYTES = 64 * 1024 * 1024"),),
     ),
 )
 
