@@ -118,8 +118,11 @@ def test_pause_resume_stop_log_and_summary(api: httpx.Client, server: ServerProc
         resumed = receive(ws, lambda m: len(m) >= 5, timeout_s=10)
         assert resumed[-1]["state"] == "running" and resumed[0]["t"] > paused[-1]["t"]
         assert api.get(f"/api/sessions/{sid}").json()["unresponsive"] is False
-        changed = api.put(f"/api/sessions/{sid}/threshold", json={"overall_percent": 1.2})
-        assert changed.status_code == 200 and changed.json()["threshold"]["overall_percent"] == 1.2, changed.text
+        # raised (fewer zones): a lowered one can leave the closest safe pose far away, and the guard then ends the
+        # session on joint speeds (docs/control.md, "a far safe pose"; seen at 1.2 % in 1 of 2 runs), which is
+        # not what this test is about (test_web's live view covers a lowered one)
+        changed = api.put(f"/api/sessions/{sid}/threshold", json={"overall_percent": 3.0})
+        assert changed.status_code == 200 and changed.json()["threshold"]["overall_percent"] == 3.0, changed.text
         receive(ws, lambda m: m and m[-1]["zones_version"] == 2, timeout_s=10)  # the new zones swapped in
         partial = api.get(f"/api/sessions/{sid}/summary")  # of the log so far
         assert partial.status_code == 200 and partial.json()["complete"] is False, partial.text

@@ -244,7 +244,7 @@ def test_patient_view_follows_the_live_session(
                       ".length")  # fmt: skip
 
     # at 1 % much of the map is unsafe: the patient is guided, and the view says so
-    wait_view(page, "document.getElementById('banner').textContent.startsWith('Guiding')")
+    wait_view(page, "document.getElementById('banner').textContent.includes('Guiding you back')")
 
     api.post(f"/api/sessions/{sid}/stop")
     ended = wait_status(api, sid, ENDED)
