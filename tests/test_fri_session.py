@@ -16,6 +16,7 @@ from __future__ import annotations
 import contextlib
 import json
 import os
+import random
 import signal
 import socket
 import subprocess
@@ -40,10 +41,17 @@ FAULT_AT_S = 3.0  # emulator time: the client commands by then (it connects with
 
 
 def free_udp_port() -> int:
-    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
-        s.bind(("", 0))
-        port: int = s.getsockname()[1]
-        return port
+    """A free UDP port below the kernel's ephemeral range (32768 and up on Linux), like FRI's 30200: a port the
+    kernel handed out (bind to 0) and freed again can be handed to the next socket bound to 0, e.g. the server's
+    session command socket, and the FRI client's bind then fails with EADDRINUSE (seen once in CI's run)."""
+    for port in random.sample(range(20000, 32000), 200):
+        with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
+            try:
+                s.bind(("", port))
+            except OSError:
+                continue
+            return port
+    raise RuntimeError("no free UDP port in 20000..32000")
 
 
 def _robot_priority() -> None:  # in the emulator's process, before it runs
