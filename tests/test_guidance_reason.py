@@ -13,7 +13,7 @@ from hypothesis import strategies as st
 from test_control_session import KEY, config
 
 from controller.control.channel import Opener
-from controller.control.guidance_reason import guidance_reason, range_limits, tendon_over
+from controller.control.guidance_reason import guidance_reason, range_limits, tendon_over, tendon_thresholds
 from controller.control.session import run_session
 from controller.control.telemetry import open_telemetry
 from controller.maps import StrainMapSet
@@ -113,3 +113,22 @@ def test_the_live_telemetry_says_why_the_arm_is_guided(tmp_path: Path) -> None:
     received = _telemetry(tmp_path / "range", scenario="exp3", duration_s=4.0, rom_pe_deg=(-20.0, 80.0))
     limits = [x for m in received if m.get("reason") for x in m["reason"]["range"]]
     assert {"angle": "PE", "side": "high", "limit_deg": 80.0} in limits
+
+
+def test_each_tendons_threshold_is_the_overall_one_or_its_own_and_none_where_it_does_not_count() -> None:
+    tendons = ("supraspinatus", "infraspinatus", "subscapularis", "teres_minor")
+    assert tendon_thresholds(2.4, tendons) == [2.4, 2.4, 2.4, 2.4]
+    assert tendon_thresholds({"infraspinatus": 3.0, "supraspinatus": 1.5}, tendons) == [1.5, 3.0, None, None]
+
+
+def test_the_live_telemetry_carries_each_tendons_strain_and_threshold_and_the_guidance_torque(tmp_path: Path) -> None:
+    received = [m for m in _telemetry(tmp_path, scenario="exp3", duration_s=2.5) if "unsafe" in m]
+    assert len(received) > 50
+    for m in received:
+        assert len(m["strain_tendons"]) == 4 and max(m["strain_tendons"]) == m["strain"]
+        assert m["threshold_tendons"] == [2.4] * 4  # the session's threshold, as the control process applies it
+        assert len(m["tau_shoulder"]) == 3
+    # guided into the safe pose near 1.8 s: the guidance torque rises well above its level while safe
+    safe = max(float(np.linalg.norm(m["tau_shoulder"])) for m in received if not m["unsafe"] and m["t"] < 1.5)
+    guided = max(float(np.linalg.norm(m["tau_shoulder"])) for m in received if m["unsafe"])
+    assert guided > 3 * safe + 0.5, (safe, guided)

@@ -31,15 +31,20 @@ def range_limits(alpha_deg: Sequence[float], rom: RangeOfMotion) -> list[dict[st
     return out
 
 
+def tendon_thresholds(threshold: float | Mapping[str, float], tendons: Sequence[str]) -> list[float | None]:
+    """Each tendon's threshold (%) in the order of `tendons`: a per-tendon threshold names the tendons that
+    count (controller.zones.unsafe_mask), the others get None (never unsafe); one number applies to all."""
+    if isinstance(threshold, Mapping):
+        return [float(threshold[t]) if t in threshold else None for t in tendons]
+    return [float(threshold)] * len(tendons)
+
+
 def tendon_over(
     strain_pct: np.ndarray, tendons: Sequence[str], threshold: float | Mapping[str, float]
 ) -> tuple[str, float, float]:
-    """(tendon, its strain %, its threshold %) of the tendon with the highest strain / threshold ratio. A
-    per-tendon threshold names the tendons that count (controller.zones.unsafe_mask): the others never do."""
-    if isinstance(threshold, Mapping):
-        limits = np.array([float(threshold.get(t, np.inf)) for t in tendons])
-    else:
-        limits = np.full(len(tendons), float(threshold))
+    """(tendon, its strain %, its threshold %) of the tendon with the highest strain / threshold ratio (the
+    tendons that count: tendon_thresholds)."""
+    limits = np.array([np.inf if v is None else v for v in tendon_thresholds(threshold, tendons)])
     k = int(np.argmax(np.asarray(strain_pct, dtype=float) / limits))
     return tendons[k], float(strain_pct[k]), float(limits[k])
 

@@ -13,7 +13,7 @@ from typing import Any
 import numpy as np
 import pinocchio as pin
 
-from controller.control.guidance_reason import guidance_reason
+from controller.control.guidance_reason import guidance_reason, tendon_thresholds
 from controller.control.law import SafetyController, TickResult
 from controller.control.strain_probe import StrainProbe
 from controller.shoulder import ShoulderFrame
@@ -94,11 +94,15 @@ def telemetry_message(
         if result.safety.maps[0].weight >= result.safety.maps[1].weight
         else result.safety.maps[1].index,
         "strain": float(np.max(strain)),
+        # per tendon, in the maps' order (the session view's tendons): the strain at the pose and the threshold
+        # the control process applies (None: the tendon does not count), for the clinician's live traces
+        "strain_tendons": strain.tolist(),
+        "threshold_tendons": tendon_thresholds(field.zones.threshold, controller.probe.tendons),
         # why the arm is guided (None when safe): a zone and its tendon, or the range-of-motion limits passed
         "reason": guidance_reason(
             result.safety, result.alpha.tolist(), field.rom, strain, controller.probe.tendons, field.zones.threshold
         ),
-        "tau_shoulder": controller.shoulder_torques(result).tolist(),
+        "tau_shoulder": controller.shoulder_torques(result).tolist(),  # the guidance torque [AR, PE, SE], Nm
         "force": result.wrench.F_base.tolist(),
         "zones_version": zones_version,
     }

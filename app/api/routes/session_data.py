@@ -88,8 +88,9 @@ def _status(context: AppContext, token: str | None, session_id: int) -> str:
 @router.websocket("/{session_id}/live")
 async def session_live(websocket: WebSocket, session_id: int) -> None:
     """The control process's telemetry, one JSON text message per datagram (50 Hz of session time): t (s),
-    state, alpha and alpha_ref ([AR, PE, SE] deg), unsafe, map_index, strain (%), tau_shoulder (Nm), force (N,
-    base frame), zones_version. May connect before the start; closed (1000) when the session has ended.
+    state, alpha and alpha_ref ([AR, PE, SE] deg), unsafe, reason, map_index, strain (%), strain_tendons and
+    threshold_tendons (% per tendon), tau_shoulder (Nm, the guidance torque), force (N, base frame),
+    zones_version. May connect before the start; closed (1000) when the session has ended.
     The bearer token as a header or ?token=; refused (1008) without one, or for a session the caller may not
     read, or one that does not exist. A slow client loses the oldest messages, never slows the session."""
     context: AppContext = websocket.app.state.context
