@@ -4,6 +4,7 @@ ContextDep      the AppContext the lifespan built
 DbDep           a SQLAlchemy Session (closed after the request; writers commit themselves)
 CurrentUser     the authenticated user (401 without a valid token)
 ClinicianUser   a clinician (403 for other roles)
+AdminUser       a clinician with the admin right (accounts, the audit trail; 403 otherwise)
 PatientReader   any role that may read the patient in the path: clinician and service every patient,
                 patient only their own (403 otherwise)
 SessionOperator a clinician or a service account (sessions: create, run, list, logs)
@@ -22,6 +23,7 @@ from app.api.context import AppContext
 from app.core.errors import Forbidden, NotAuthenticated
 from app.core.security import decode_token, password_stamp
 from app.models.ids import ID_TEXT, MAX_ID
+from app.store import audit_trail
 from app.store.tables import User
 
 PatientId = Annotated[int, ID_TEXT, Path(ge=1, le=MAX_ID, description="patient id")]
@@ -71,6 +73,7 @@ def user_from_token(
         raise NotAuthenticated("the password changed since this token was issued; log in again")
     if user.must_change_password and not password_change_pending_ok:
         raise Forbidden(PASSWORD_CHANGE_REQUIRED)
+    audit_trail.set_actor(db, user)  # the author of what this session changes, in the audit trail
     return user
 
 
@@ -91,6 +94,15 @@ def require_role(*roles: str) -> Callable[[User], User]:
 
 
 ClinicianUser = Annotated[User, Depends(require_role("clinician"))]
+
+
+def require_admin(user: CurrentUser) -> User:
+    if user.role != "clinician" or not user.is_admin:
+        raise Forbidden("only a clinician with the admin right may do this (accounts, the audit trail)")
+    return user
+
+
+AdminUser = Annotated[User, Depends(require_admin)]
 
 
 def patient_reader(patient_id: PatientId, user: CurrentUser) -> User:

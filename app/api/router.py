@@ -5,6 +5,7 @@ from __future__ import annotations
 from fastapi import APIRouter
 
 from app.api.routes import (
+    audit,
     auth,
     jobs,
     maps,
@@ -24,6 +25,7 @@ from app.api.routes import (
 api_router = APIRouter()
 for module in (
     auth,
+    audit,
     users,
     options,
     patients,

@@ -64,6 +64,11 @@ def add_commands(sub: Any) -> None:
         help="offer sessions on a KUKA robot over FRI: its controller's address and the client's UDP port (default"
         " 30200; default $CUFFGUARD_FRI_ROBOT or none; docs/robot.md)",
     )
+    p.add_argument(
+        "--timezone", default=None, metavar="ZONE",
+        help="the clinic's time zone for the times shown (IANA name, e.g. Europe/Amsterdam; default"
+        " $CUFFGUARD_TIMEZONE or UTC); stored times stay UTC",
+    )  # fmt: skip
     p.add_argument("--ssl-certfile", default=None, help="serve HTTPS with this certificate (PEM; docs/security.md)")
     p.add_argument("--ssl-keyfile", default=None, help="and its private key (PEM)")
     p.add_argument("--dev", action="store_true", help="development mode (accepts weak given secrets)")
@@ -91,7 +96,7 @@ def cmd_serve(args: argparse.Namespace) -> int:
     try:
         settings = Settings.from_env(
             host=args.host, port=args.port, data_dir=args.data, environment="development" if args.dev else None,
-            viewer_port=args.viewer_port, fri_robot=args.fri_robot,
+            viewer_port=args.viewer_port, fri_robot=args.fri_robot, timezone=args.timezone,
         )  # fmt: skip
     except ValidationError as exc:
         first = exc.errors()[0]

@@ -22,6 +22,8 @@
                                  address and the client's UDP port (default 30200; app/core/robots.py); default
                                  none: only the MuJoCo stand-in
     CUFFGUARD_FRI_SEND_PERIOD_MS the send period its robot application is set to, 1..5 ms (default 2: 500 Hz)
+    CUFFGUARD_TIMEZONE           the clinic's time zone (an IANA name: Europe/Amsterdam; default UTC): the times
+                                 the dashboard, the reports and the audit export show (stored and in the API: UTC)
 
 There is no default secret and no default password. A given secret or password that is a known placeholder
 ("changethis", ...) or too short is refused outside development.
@@ -33,6 +35,7 @@ import os
 from collections.abc import Mapping
 from pathlib import Path
 from typing import Literal, Self
+from zoneinfo import ZoneInfo, ZoneInfoNotFoundError
 
 from pydantic import BaseModel, ConfigDict, Field, SecretStr, field_validator, model_validator
 
@@ -66,6 +69,19 @@ class Settings(BaseModel):
     max_upload_bytes: int = Field(default=256 * 1024 * 1024, ge=1, description="largest strain-map upload in bytes")
     public_docs: bool = Field(default=False, description="the API docs and schema for anyone, not only logged in")
     fri_robot: FriRobot | None = Field(default=None, description="a robot over FRI; None: the stand-in only")
+    timezone: str = Field(
+        default="UTC", min_length=1, max_length=64, description="the clinic's time zone (IANA name) for display"
+    )
+
+    @field_validator("timezone")
+    @classmethod
+    def _known_zone(cls, name: str) -> str:
+        """An IANA time zone this machine knows (zoneinfo), e.g. Europe/Amsterdam."""
+        try:
+            ZoneInfo(name)
+        except (ZoneInfoNotFoundError, ValueError) as exc:
+            raise ValueError(f"{name!r} is not a time zone this machine knows (an IANA name: Europe/Oslo)") from exc
+        return name
 
     @model_validator(mode="before")
     @classmethod
@@ -136,6 +152,7 @@ class Settings(BaseModel):
             "public_docs": "CUFFGUARD_PUBLIC_DOCS",
             "fri_robot": "CUFFGUARD_FRI_ROBOT",
             "fri_send_period_ms": "CUFFGUARD_FRI_SEND_PERIOD_MS",
+            "timezone": "CUFFGUARD_TIMEZONE",
         }
         values: dict[str, object] = {field: env[var] for field, var in keys.items() if env.get(var)}
         values.update({k: v for k, v in overrides.items() if v is not None})

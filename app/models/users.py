@@ -38,11 +38,16 @@ class UserBase(BaseModel):
     username: str = Field(min_length=1, max_length=64, pattern=r"^[A-Za-z0-9_.-]+$")
     role: Role
     patient_id: StrictId | None = Field(default=None, description="the patient of a patient account (required then)")
+    is_admin: bool = Field(
+        default=False, description="the admin right: manage accounts, read the audit trail (clinicians only)"
+    )
 
     @model_validator(mode="after")
     def _patient_link(self) -> Self:
         if (self.role == "patient") != (self.patient_id is not None):
             raise ValueError("patient_id is required for role patient and only for it")
+        if self.is_admin and self.role != "clinician":
+            raise ValueError("is_admin: only a clinician account may have the admin right")
         return self
 
 
@@ -63,4 +68,19 @@ class UserCreate(UserBase):
 
 class UserPublic(UserBase):
     id: int
+    active: bool = Field(description="false: deactivated (its tokens fail, it cannot log in)")
+    must_change_password: bool = Field(description="its password was set by the server or an admin")
     created_at: datetime
+
+
+class UserUpdate(BaseModel):
+    """An admin's change of an account: only the fields given change."""
+
+    model_config = ConfigDict(extra="forbid")
+
+    active: bool | None = Field(default=None, description="false: deactivate (its tokens fail at once)")
+    is_admin: bool | None = Field(default=None, description="the admin right (clinician accounts only)")
+    password: str | None = Field(
+        default=None, min_length=MIN_CHARS, max_length=1024,
+        description="reset: a new temporary password; the account must change it at its next login",
+    )  # fmt: skip

@@ -1,4 +1,5 @@
-"""First start on a data folder: the clinician account and the demo patient with its strain maps.
+"""First start on a data folder: the clinician account (it has the admin right) and the demo patient with its
+strain maps.
 
 The clinician account is created when there are no accounts: its password is CUFFGUARD_ADMIN_PASSWORD (the
 operator's choice: it must pass the password rules, app/core/passwords.py, or the server does not start), or a
@@ -66,12 +67,14 @@ def ensure_admin(db: Session, settings: Settings) -> tuple[str | None, Path | No
         problem = password_problem(given, username)
         if problem:
             raise WeakAdminPassword(f"CUFFGUARD_ADMIN_PASSWORD: {problem}")
-        create_user(db, UserCreate(username=username, role="clinician", password=given))
+        create_user(db, UserCreate(username=username, role="clinician", password=given, is_admin=True))
         return username, None
     password = random_password()
     path = settings.data_dir / INITIAL_PASSWORD_FILE
     write_private(path, password + "\n")
-    create_user(db, UserCreate(username=username, role="clinician", password=password), must_change_password=True)
+    create_user(
+        db, UserCreate(username=username, role="clinician", password=password, is_admin=True), must_change_password=True
+    )
     return username, path
 
 

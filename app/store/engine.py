@@ -13,6 +13,8 @@ from typing import Any
 from sqlalchemy import Engine, create_engine, event
 from sqlalchemy.orm import Session, sessionmaker
 
+from app.store import audit_trail
+
 
 def make_engine(db_path: Path) -> Engine:
     engine = create_engine(f"sqlite:///{db_path}", connect_args={"check_same_thread": False, "timeout": 10.0})
@@ -30,4 +32,7 @@ def make_engine(db_path: Path) -> Engine:
 
 
 def make_sessionmaker(engine: Engine) -> sessionmaker[Session]:
-    return sessionmaker(engine, expire_on_commit=False)
+    """Sessions whose changes of audited tables write the audit trail in their own transaction (audit_trail)."""
+    maker = sessionmaker(engine, expire_on_commit=False)
+    audit_trail.install(maker)
+    return maker

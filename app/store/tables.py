@@ -49,7 +49,9 @@ class User(Base):
     password_hash: Mapped[str] = mapped_column(String(255))
     role: Mapped[str] = mapped_column(String(16))  # clinician | patient | service
     patient_id: Mapped[int | None] = mapped_column(ForeignKey("patients.id"))  # the patient of a patient account
-    active: Mapped[bool] = mapped_column(Boolean, default=True)
+    active: Mapped[bool] = mapped_column(Boolean, default=True)  # false: deactivated, its tokens fail at once
+    # may manage accounts and read the audit trail (clinicians only; the first start's account has it)
+    is_admin: Mapped[bool] = mapped_column(Boolean, default=False, server_default=false())
     # the server made this password (the first start's one-time password): every route but changing it is 403
     must_change_password: Mapped[bool] = mapped_column(Boolean, default=False, server_default=false())
     created_at: Mapped[datetime] = mapped_column(UTCDateTime, default=utc_now)
@@ -136,6 +138,26 @@ class Job(Base):
     created_at: Mapped[datetime] = mapped_column(UTCDateTime, default=utc_now)
     started_at: Mapped[datetime | None] = mapped_column(UTCDateTime)
     finished_at: Mapped[datetime | None] = mapped_column(UTCDateTime)
+
+
+class AuditEntry(Base):
+    """One change that matters, written in the transaction of the change itself (app/store/audit_trail.py):
+    who (`actor`, and `actor_id` when an account), when (UTC), the action, its target, the old and new values."""
+
+    __tablename__ = "audit_entries"
+    __table_args__ = NO_ID_REUSE
+
+    id: Mapped[int] = mapped_column(Integer, primary_key=True)
+    at: Mapped[datetime] = mapped_column(UTCDateTime, default=utc_now, index=True)
+    actor: Mapped[str] = mapped_column(String(64), index=True)  # a username, or "server"
+    actor_id: Mapped[int | None] = mapped_column(Integer)  # the account's id (no foreign key: entries outlive it)
+    action: Mapped[str] = mapped_column(String(64), index=True)  # e.g. threshold.set, session.stop, login.failed
+    target_type: Mapped[str] = mapped_column(String(32))  # patient | session | maps | user | ...
+    target_id: Mapped[int | None] = mapped_column(Integer)
+    patient_id: Mapped[int | None] = mapped_column(Integer, index=True)  # the patient concerned, if any
+    old: Mapped[Any] = mapped_column(JSON, nullable=True)
+    new: Mapped[Any] = mapped_column(JSON, nullable=True)
+    detail: Mapped[dict[str, Any] | None] = mapped_column(JSON)  # e.g. the reason, the address of a login
 
 
 class SessionRecord(Base):

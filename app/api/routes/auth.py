@@ -3,7 +3,8 @@
 Each login passes the limits first (AppContext.logins, app/core/login_limits.py: 429 with Retry-After for a
 locked account or a blocked address, before any hashing), then argon2 in the password pool
 (app/core/password_pool.py), never in the shared thread pool. A clinician lists and lifts lockouts at
-/api/auth/lockouts; locking and lifting are in the audit trail (DATA/audit.jsonl, app/core/audit.py)."""
+/api/auth/lockouts; locking and lifting are in DATA/audit.jsonl (app/core/audit.py), every login and failed
+login in the audit trail (GET /api/audit)."""
 
 from __future__ import annotations
 
@@ -13,12 +14,16 @@ from typing import Annotated, Any
 from fastapi import APIRouter, Path, Request, status
 from fastapi.exceptions import RequestValidationError
 from pydantic import BaseModel, Field, ValidationError
+from sqlalchemy.orm import Session
 
 from app.api.deps import ClinicianUser, ContextDep, DbDep
 from app.core.audit import audit
 from app.core.errors import NotAuthenticated, NotFound
 from app.core.security import create_token, password_stamp
 from app.models.users import LoginRequest, Token
+from app.store import audit_trail
+from app.store.audit_trail import Entry
+from app.store.tables import User
 from app.store.users import authenticate
 
 router = APIRouter(prefix="/api/auth", tags=["auth"])
@@ -50,6 +55,21 @@ async def _credentials(request: Request) -> LoginRequest:
         raise RequestValidationError([{**e, "loc": ("body", *e["loc"])} for e in exc.errors()]) from exc
 
 
+def _authenticate_recorded(db: Session, username: str, password: str, address: str) -> User | None:
+    """authenticate(), with the login (or the failed one) in the audit trail; on the password pool's thread, so
+    neither the hash nor the entry's write waits in (or holds up) the shared thread pool or the event loop."""
+    user = authenticate(db, username, password)
+    if user is None:
+        entry = Entry("login.failed", "user", None, detail={"username": username, "address": address},
+                      actor=username)  # fmt: skip
+    else:
+        audit_trail.set_actor(db, user)
+        entry = Entry("login", "user", user.id, detail={"address": address})
+    audit_trail.record(db, entry)
+    db.commit()
+    return user
+
+
 @router.post(
     "/token",
     response_model=Token,
@@ -68,7 +88,7 @@ async def login(request: Request, context: ContextDep, db: DbDep) -> Token:
     limits = context.logins
     limits.begin(creds.username, address)
     try:
-        user = await context.password_pool.run(authenticate, db, creds.username, creds.password)
+        user = await context.password_pool.run(_authenticate_recorded, db, creds.username, creds.password, address)
     except BaseException:
         limits.abandoned(creds.username, address)
         raise

@@ -47,6 +47,7 @@ class Options(BaseModel):
     session_defaults: dict[str, str] = Field(description="a new session's mode and scenario when unset")
     backends: list[BackendKind] = Field(description="the backends this server offers: mujoco, and fri if configured")
     fri_robot: FriRobot | None = Field(description="the robot over FRI sessions with backend fri run on, or none")
+    clinic_timezone: str = Field(description="the clinic's time zone (IANA name) the dashboard shows times in")
 
 
 def _bounds(pair: tuple[float, float]) -> Bounds:
@@ -76,5 +77,6 @@ def read_options(_: CurrentUser, context: ContextDep) -> Options:
         stiffness=stiffness,
         backends=["mujoco", "fri"] if context.settings.fri_robot else ["mujoco"],
         fri_robot=context.settings.fri_robot,
+        clinic_timezone=context.settings.timezone,
         session_defaults={name: SessionBase.model_fields[name].default for name in ("mode", "scenario")},
     )

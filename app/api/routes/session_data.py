@@ -4,6 +4,8 @@ WebSocket."""
 from __future__ import annotations
 
 import asyncio
+import contextlib
+import time
 from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
@@ -79,6 +81,9 @@ async def view(session_id: SessionId, user: CurrentUser, db: DbDep) -> SessionVi
     return await run_in_threadpool(session_view, row)
 
 
+RECHECK_S = 1.0  # the live stream checks its token (and the session's state) this often, in s
+
+
 def _status(context: AppContext, token: str | None, session_id: int) -> str:
     with context.sessions() as db:
         user = user_from_token(context, db, token)
@@ -92,7 +97,8 @@ async def session_live(websocket: WebSocket, session_id: int) -> None:
     threshold_tendons (% per tendon), tau_shoulder (Nm, the guidance torque), force (N, base frame),
     zones_version. May connect before the start; closed (1000) when the session has ended.
     The bearer token as a header or ?token=; refused (1008) without one, or for a session the caller may not
-    read, or one that does not exist. A slow client loses the oldest messages, never slows the session."""
+    read, or one that does not exist. A slow client loses the oldest messages, never slows the session. The token
+    is checked again every second: closed (1008) once it fails (the account deactivated, its password changed)."""
     context: AppContext = websocket.app.state.context
     header = websocket.headers.get("authorization", "")
     token = header.removeprefix("Bearer ").strip() or websocket.query_params.get("token")
@@ -108,17 +114,25 @@ async def session_live(websocket: WebSocket, session_id: int) -> None:
         await websocket.close(code=1000)
         return
     sub = context.supervisor.subscribe(session_id)
+    checked = time.monotonic()
     try:
         while True:
             try:
-                message = await asyncio.wait_for(sub.queue.get(), timeout=1.0)
+                message: str | None = await asyncio.wait_for(sub.queue.get(), timeout=RECHECK_S)
             except TimeoutError:
+                message = None
+            if message is None or time.monotonic() - checked >= RECHECK_S:
+                # the token again, each second even while telemetry flows: a deactivated account is cut off
+                checked = time.monotonic()
                 if await run_in_threadpool(_status, context, token, session_id) in ENDED:
                     break
-                continue
-            await websocket.send_text(message)
+            if message is not None:
+                await websocket.send_text(message)
         await websocket.close(code=1000)
-    except (WebSocketDisconnect, ServiceError, RuntimeError):
+    except ServiceError as exc:  # the token no longer valid (account deactivated, password changed)
+        with contextlib.suppress(RuntimeError, WebSocketDisconnect):
+            await websocket.close(code=1008, reason=exc.message[:120])
+    except (WebSocketDisconnect, RuntimeError):
         return
     finally:
         context.supervisor.unsubscribe(session_id, sub)

@@ -1,19 +1,23 @@
-"""Accounts: who am I, and (clinicians) list and create accounts for patients, services and clinicians."""
+"""Accounts: who am I, change your own password; clinicians list the accounts; clinicians with the admin right
+create accounts (patients, services, clinicians) and change them: deactivate (its tokens fail at once),
+reactivate, the admin right, a password reset (to be changed at the next login). Every change is in the audit
+trail (app/store/audit_trail.py)."""
 
 from __future__ import annotations
 
 import contextlib
 from typing import Annotated
 
-from fastapi import APIRouter, Depends, status
+from fastapi import APIRouter, Depends, Path, status
 from fastapi.security import OAuth2PasswordBearer
 from pydantic import BaseModel, ConfigDict, Field
 
-from app.api.deps import ClinicianUser, ContextDep, CurrentUser, DbDep, user_from_token
+from app.api.deps import AdminUser, ClinicianUser, ContextDep, CurrentUser, DbDep, user_from_token
 from app.core.errors import InvalidInput, NotAuthenticated
 from app.core.passwords import MIN_CHARS, password_problem
 from app.core.security import hash_password, verify_password
-from app.models.users import UserCreate, UserPublic
+from app.models.ids import ID_TEXT, MAX_ID
+from app.models.users import UserCreate, UserPublic, UserUpdate
 from app.store import users
 from app.store.bootstrap import INITIAL_PASSWORD_FILE
 from app.store.tables import User
@@ -61,8 +65,9 @@ def change_password(data: PasswordChange, user: UserChangingPassword, context: C
     user.password_hash = hash_password(data.new_password)
     if user.must_change_password:
         user.must_change_password = False
-        with contextlib.suppress(FileNotFoundError):  # the one-time password is no longer worth keeping
-            (context.settings.data_dir / INITIAL_PASSWORD_FILE).unlink()
+        if user.username == context.settings.admin_username:
+            with contextlib.suppress(FileNotFoundError):  # the one-time password is no longer worth keeping
+                (context.settings.data_dir / INITIAL_PASSWORD_FILE).unlink()
     db.commit()
 
 
@@ -72,5 +77,21 @@ def list_users(_: ClinicianUser, db: DbDep) -> list[UserPublic]:
 
 
 @router.post("", response_model=UserPublic, status_code=status.HTTP_201_CREATED)
-def create_user(data: UserCreate, _: ClinicianUser, db: DbDep) -> UserPublic:
+def create_user(data: UserCreate, _: AdminUser, db: DbDep) -> UserPublic:
+    """A new account (clinicians with the admin right)."""
     return users.to_public(users.create_user(db, data))
+
+
+UserId = Annotated[int, ID_TEXT, Path(ge=1, le=MAX_ID, description="account id")]
+
+
+@router.patch(
+    "/{user_id}", response_model=UserPublic, responses={409: {"description": "your own account: not deactivated"}}
+)
+def update_user(user_id: UserId, data: UserUpdate, admin: AdminUser, db: DbDep) -> UserPublic:
+    """Change an account (clinicians with the admin right), only the fields given: `{"active": false}`
+    deactivates it (its tokens fail at once, REST and WebSocket; it cannot log in), `{"active": true}`
+    reactivates it, `is_admin` gives or takes the admin right (clinician accounts), `password` resets the
+    password to a temporary one that the account must change at its next login (its tokens fail at once). You
+    cannot deactivate your own account or take your own admin right (409)."""
+    return users.to_public(users.update_user(db, users.get_user(db, user_id), data, admin))
