@@ -31,16 +31,17 @@ class SessionEnded(RuntimeError):
 
 
 def _measure(page: Any, seconds: float) -> dict[str, float]:
-    page.evaluate("window.cuffguardView.drawMs.length = 0; window.cuffguardView.latencyMs.length = 0")
+    page.evaluate("const v = window.cuffguardView; v.drawMs.length = 0; v.latencyMs.length = 0; v.frameMs.length = 0")
     before = page.evaluate("({f: window.cuffguardView.frames, m: window.cuffguardView.messages})")
     t0 = time.monotonic()
     time.sleep(seconds)
     after = page.evaluate(
         "({f: window.cuffguardView.frames, m: window.cuffguardView.messages,"
-        " d: window.cuffguardView.drawMs.slice(), l: window.cuffguardView.latencyMs.slice()})"
+        " d: window.cuffguardView.drawMs.slice(), l: window.cuffguardView.latencyMs.slice(),"
+        " i: window.cuffguardView.frameMs.slice()})"
     )
     wall = time.monotonic() - t0
-    draw, latency = np.array(after["d"]), np.array(after["l"])
+    draw, latency, interval = np.array(after["d"]), np.array(after["l"]), np.array(after["i"])
     if page.evaluate("window.cuffguardView.ended"):
         raise SessionEnded(page.locator("#banner").inner_text())
     if not len(draw) or not len(latency):
@@ -51,6 +52,8 @@ def _measure(page: Any, seconds: float) -> dict[str, float]:
         "messages_s": (after["m"] - before["m"]) / wall,
         "draw_median_ms": float(np.median(draw)),
         "draw_p95_ms": float(np.percentile(draw, 95)),
+        "frame_p95_ms": float(np.percentile(interval, 95)),
+        "frame_max_ms": float(np.max(interval)),
         "latency_median_ms": float(np.median(latency)),
         "latency_p95_ms": float(np.percentile(latency, 95)),
     }
@@ -59,7 +62,8 @@ def _measure(page: Any, seconds: float) -> dict[str, float]:
 def _line(label: str, r: dict[str, float]) -> str:
     return (
         f"  {label:28s} {r['fps']:5.1f} frames/s ({r['messages_s']:.0f} messages/s); draw median "
-        f"{r['draw_median_ms']:.2f} ms, p95 {r['draw_p95_ms']:.2f} ms; control process -> screen median "
+        f"{r['draw_median_ms']:.2f} ms, p95 {r['draw_p95_ms']:.2f} ms; frame interval p95 {r['frame_p95_ms']:.1f} ms,"
+        f" max {r['frame_max_ms']:.0f} ms; control process -> screen median "
         f"{r['latency_median_ms']:.1f} ms, p95 {r['latency_p95_ms']:.1f} ms"
     )
 
@@ -105,7 +109,7 @@ def _condition(api: Any, browser: Any, url: str, runs: int, seconds: float, with
     body = {"patient_id": 1, "scenario": "exp3", "realtime": True, "duration_s": runs * seconds + 30, "rate_hz": 200}
     sid = api.post("/api/sessions", json=body).json()["id"]
     api.post(f"/api/sessions/{sid}/start").raise_for_status()
-    page = browser.new_page(viewport={"width": 1280, "height": 900})
+    page = browser.new_page(viewport={"width": 1280, "height": 900}, bypass_csp=True)  # wait_for_function evaluates
     try:
         page.goto(f"{url}/patient/{sid}")
         page.fill("#username", "clinician")

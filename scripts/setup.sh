@@ -25,3 +25,4 @@ if [ "$installed" != "$stamp" ] && { [ -n "$extras" ] || [ "${installed%% *}" !=
     .venv/bin/python -m pip install --quiet --editable "$spec"
     echo "$stamp" > .venv/.cuffguard-installed
 fi
+source scripts/web_libs.sh  # the browser libraries (npm registry)

@@ -6,6 +6,7 @@
 // window.cuffguardView exposes counters (frames, messages, ...) for the browser tests and for debugging.
 
 import { api, ApiError, token, withLogin } from "/web/common.js";
+import { startTraces, traceStats } from "/web/traces.js";
 
 const sessionId = Number(location.pathname.split("/").filter(Boolean).pop());
 const canvas = document.getElementById("map");
@@ -43,10 +44,12 @@ const stats = {
   error: null,
   drawMs: [], // the last frames' drawing times (performance.now), for bench/web.py
   latencyMs: [], // control process -> first frame that shows a message (its wall_ns against Date.now())
+  frameMs: [], // the last intervals between animation frames (the whole page's work, the traces' included)
 };
 const KEEP = 600;
 let lastDrawn = null;
 window.cuffguardView = stats;
+let pushTrace = null; // the clinician's live traces (web/traces.js): started with the controls, never for a patient
 
 let view = null; // the SessionView
 let zonesVersion = null;
@@ -274,7 +277,10 @@ function drawPose(f, m) {
   ctx.stroke();
 }
 
-function loop() {
+let lastFrame = null;
+function loop(now) {
+  if (lastFrame !== null) keep(stats.frameMs, now - lastFrame);
+  lastFrame = now;
   draw();
   requestAnimationFrame(loop);
 }
@@ -374,6 +380,7 @@ function onMessage(m) {
   }
   updateReadout(m);
   updateControls(m.state);
+  if (pushTrace) pushTrace(m);
 }
 
 // ---- the clinician's controls: Pause / Resume / Stop and the session's threshold (API calls, audited there) --
@@ -405,6 +412,11 @@ async function offerControls() {
   if (!["clinician", "service"].includes(me.role) || stats.ended) return;
   controlsShown = true;
   document.getElementById("controls").hidden = false;
+  stats.traces = traceStats;
+  document.getElementById("main").classList.add("clinician"); // a compact readout beside the traces (traces.css)
+  startTraces(document.getElementById("traces"), view)
+    .then((push) => (pushTrace = push))
+    .catch((e) => (traceStats.error = e.message));
   for (const what of ["stop", "pause", "resume"]) {
     const button = document.getElementById(what);
     button.onclick = () => command(button, what);

@@ -16,3 +16,9 @@ def profiles_dir() -> Path:
 def web_dir() -> Path:
     """Where the browser pages live: $CUFFGUARD_WEB, or web/ beside the code."""
     return Path(os.environ.get("CUFFGUARD_WEB", REPO_ROOT / "web"))
+
+
+def web_libs_dir() -> Path:
+    """Where the browser libraries installed from the npm registry live (scripts/web_libs.sh installs them at
+    setup, never into the repository): $CUFFGUARD_WEB_LIBS, or .cache/web-libs beside the code."""
+    return Path(os.environ.get("CUFFGUARD_WEB_LIBS", REPO_ROOT / ".cache" / "web-libs"))
