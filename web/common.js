@@ -7,6 +7,50 @@ export function token() {
   return sessionStorage.getItem(TOKEN_KEY);
 }
 
+// The clinic's time zone (GET /api/options' clinic_timezone; CUFFGUARD_TIMEZONE): every time a page shows is in
+// it; the API's times are UTC (ISO 8601), and so are the times the pages send.
+let clinicZone = "UTC";
+
+export function setClinicZone(zone) {
+  clinicZone = zone || "UTC";
+}
+
+export function clinicZoneName() {
+  return clinicZone;
+}
+
+function wallParts(date, seconds) {
+  const format = new Intl.DateTimeFormat("en-GB", {
+    timeZone: clinicZone, year: "numeric", month: "2-digit", day: "2-digit", hour: "2-digit", minute: "2-digit",
+    second: seconds ? "2-digit" : undefined, hourCycle: "h23",
+  });
+  return Object.fromEntries(format.formatToParts(date).map((p) => [p.type, p.value]));
+}
+
+/** An API time (ISO 8601, UTC) as the clinic reads it, in its time zone: "2026-12-15 03:04" (with `seconds`:
+ * "03:04:05"); "" for none. */
+export function formatTime(iso, { seconds = false } = {}) {
+  if (!iso) return "";
+  const p = wallParts(new Date(iso), seconds);
+  return `${p.year}-${p.month}-${p.day} ${p.hour}:${p.minute}${seconds ? `:${p.second}` : ""}`;
+}
+
+/** A wall time in the clinic's zone (an <input type="datetime-local"> value, "2026-12-15T09:30") as a UTC ISO
+ * time for the API. */
+export function clinicTimeToUtc(local) {
+  const [date, time = "00:00"] = local.split("T");
+  const [y, mo, d] = date.split("-").map(Number);
+  const [h, mi] = time.split(":").map(Number);
+  const wall = Date.UTC(y, mo - 1, d, h, mi);
+  const offsetAt = (t) => {
+    const p = wallParts(new Date(t), true);
+    return Date.UTC(+p.year, +p.month - 1, +p.day, +p.hour, +p.minute, +p.second) - t;
+  };
+  let t = wall - offsetAt(wall);
+  t = wall - offsetAt(t); // again at the instant found: right across a change of the zone's offset
+  return new Date(t).toISOString();
+}
+
 export class ApiError extends Error {
   constructor(status, message) {
     super(message);
@@ -87,8 +131,8 @@ const LOGIN_FORM = `
 const CHANGE_FORM = `
   <form>
     <h2>Choose your own password</h2>
-    <p>This account still has the one-time password the server made. Choose your own to go on: at least
-      15 characters (a few unrelated words are easiest), not a common one.</p>
+    <p>This account still has a temporary password (the one the server made, or one an administrator set). Choose
+      your own to go on: at least 15 characters (a few unrelated words are easiest), not a common one.</p>
     <label for="new-password">New password</label>
     <input id="new-password" name="new_password" type="password" autocomplete="new-password" minlength="15" required>
     <label for="new-password-again">New password again</label>

@@ -2,7 +2,9 @@
 // session (mode, stiffness, the simulated patient) and its sessions (patient view, pause, resume, stop, log,
 // summary). Every action is a call of the REST API (/docs); errors show the server's message where they happen.
 
-import { api, logout, token, withLogin } from "/web/common.js";
+import { api, clinicZoneName, formatTime, logout, setClinicZone, token, withLogin } from "/web/common.js";
+import { accountsPanel, ownPasswordForm } from "/web/accounts.js";
+import { auditPanel } from "/web/audit.js";
 import { registrationPanel, registrationText } from "/web/registration.js";
 
 let options = null; // GET /api/options: the names and bounds the server validates with (applyOptions)
@@ -312,7 +314,7 @@ async function refreshHistory() {
   const history = await api(`/api/patients/${selected.id}/threshold/history`);
   $("#threshold-history").replaceChildren(
     ...history.reverse().map((h) =>
-      el("li", `${h.changed_at.replace("T", " ").slice(0, 16)} ${h.changed_by}: ${thresholdText(h.old)} → ` +
+      el("li", `${formatTime(h.changed_at)} ${h.changed_by}: ${thresholdText(h.old)} → ` +
         `${thresholdText(h.new)}${h.reason ? ` (${h.reason})` : ""}`),
     ),
   );
@@ -388,7 +390,7 @@ async function refreshMaps() {
       return row([String(m.id), m.label, m.levels.map((l) => l.activation).join(", "),
         `AR ${axisText(m.grid.ar)}, PE ${axisText(m.grid.pe)}, SE ${axisText(m.grid.se)}`,
         String(m.levels.map((l) => l.invalid_poses).reduce((a, b) => Math.max(a, b), 0)),
-        m.created_at.replace("T", " ").slice(0, 16), actions]);
+        formatTime(m.created_at), actions]);
     }),
   );
   const select = $("#session-form").map_id;
@@ -631,7 +633,7 @@ async function refreshSessions() {
       }
       named(actions, `session ${s.id}`);
       const tr = row([String(s.id), s.status + (s.reason ? `: ${s.reason}` : ""), s.mode, thresholdText(s.threshold),
-        s.created_at.replace("T", " ").slice(0, 19), actions]);
+        formatTime(s.created_at, { seconds: true }), actions]);
       tr.dataset.session = String(s.id);
       return tr;
     }),
@@ -644,6 +646,14 @@ async function refresh() {
   await showProgress();
 }
 
+/** Accounts and the audit trail (web/accounts.js, web/audit.js): for a clinician with the admin right only. */
+async function showAdminPanels(me) {
+  $("#accounts-panel").hidden = false;
+  $("#audit-panel").hidden = false;
+  await accountsPanel($("#accounts-panel"), { me }).refresh();
+  await auditPanel($("#audit-panel"), { download: downloadFile }).refresh();
+}
+
 async function start() {
   const me = await api("/api/users/me");
   $("#user").textContent = `${me.username} (${me.role})`;
@@ -651,6 +661,9 @@ async function start() {
   out.hidden = false;
   out.onclick = logout;
   $("#main").hidden = false;
+  ownPasswordForm($("#own-password-form"), { onChanged: () => setTimeout(logout, 2500) });
+  setClinicZone((await api("/api/options")).clinic_timezone); // the times shown: in the clinic's zone
+  document.querySelectorAll("[data-clinic-zone]").forEach((e) => (e.textContent = clinicZoneName()));
   if (me.role === "patient") {
     // a patient account reads only its own record and sessions: no dashboard, a pointer to its screen
     $("#clinician").hidden = true;
@@ -661,6 +674,7 @@ async function start() {
   }
   options = await api("/api/options");
   applyOptions();
+  if (me.is_admin) await showAdminPanels(me);
   await refreshPatients();
   const wanted = Number(new URLSearchParams(location.search).get("patient")) || (patients[0] && patients[0].id);
   if (wanted) await openPatient(wanted);

@@ -1,7 +1,8 @@
 """ReportContent: what a session report or a course report says, independent of its format.
 
-Signed: a report names the account that asked for it and when (UTC), and carries the SHA-256 of its content
-(the text and the charts), so that a printed or filed copy can be matched against the server's data later.
+Signed: a report names the account that asked for it and when (in the clinic's time zone, app/reports/clock.py),
+and carries the SHA-256 of its content (the text and the charts), so that a printed or filed copy can be matched
+against the server's data later.
 """
 
 from __future__ import annotations
@@ -15,6 +16,7 @@ from pathlib import Path
 from typing import Any
 
 from app.models.progress import ProgressEntry
+from app.reports.clock import clinic_time
 from app.store.tables import Patient, SessionRecord, User
 
 Rows = list[tuple[str, str]]
@@ -38,6 +40,11 @@ class ReportContent:
     signed_by: str = ""
     signed_at: datetime = field(default_factory=lambda: datetime.now(UTC))
     digest: str = ""
+    zone: str = "UTC"  # the clinic's time zone (IANA name): the times the report shows
+
+    @property
+    def signed_at_text(self) -> str:
+        return clinic_time(self.signed_at, self.zone)
 
     def sign(self, user: User) -> ReportContent:
         """Name the account and time, and compute the content's digest (over everything but the digest)."""
@@ -70,7 +77,7 @@ def _threshold_text(t: Any) -> str:
     return f"{t.get('overall_percent', '—')} %" + (f" ({per})" if per else "")
 
 
-def session_rows(row: SessionRecord) -> Rows:
+def session_rows(row: SessionRecord, zone: str = "UTC") -> Rows:
     r = row.request or {}
     stiffness = {k: v for k, v in (r.get("stiffness") or {}).items() if v is not None}
     held = ", ".join(
@@ -79,7 +86,7 @@ def session_rows(row: SessionRecord) -> Rows:
     simulated = r.get("backend", "mujoco") == "mujoco" and r.get("scenario")
     return [
         ("Session", f"{row.id}, {row.status}" + (f": {row.reason}" if row.reason else "")),
-        ("Started", f"{row.started_at:%Y-%m-%d %H:%M} UTC" if row.started_at else "never"),
+        ("Started", clinic_time(row.started_at, zone) if row.started_at else "never"),
         ("Exercise mode", str(r.get("mode", "")) + (f" (held {held})" if held else "")),
         ("Threshold", _threshold_text(r.get("threshold"))),
         ("Stiffness", ", ".join(f"{k} {v:g}" for k, v in stiffness.items()) or DEFAULT_STIFFNESS),

@@ -50,7 +50,7 @@ def render_pdf(report: ReportContent) -> bytes:
         ]
     story += [
         Spacer(1, 6 * mm),
-        Paragraph(escape(f"Signed by {report.signed_by} on {report.signed_at:%Y-%m-%d %H:%M} UTC."), body),
+        Paragraph(escape(f"Signed by {report.signed_by} on {report.signed_at_text}."), body),
         Paragraph(escape(f"Content digest (SHA-256): {report.digest}"), small),
         Paragraph(
             "cuffguard: the figures come from the session logs; the strain maps are model estimates, not measurements.",

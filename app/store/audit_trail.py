@@ -3,8 +3,8 @@
 Two ways in:
 - automatic: install(maker) puts a listener on the store's sessions that turns every flushed insert, update and
   delete of an audited table (patients, threshold changes, strain maps, sessions, users, and any table given to
-  `register`) into entries, inserted by the flush itself on its own connection: an entry commits or rolls back
-  with its change (no change without its entry, no entry without its change).
+  `register`, e.g. with a `row_describer`) into entries, inserted by the flush itself on its own connection: an
+  entry commits or rolls back with its change (no change without its entry, no entry without its change).
 - explicit: record(db, ...) adds an entry for what is not a row change (a login); it commits with the
   caller's next commit.
 
@@ -29,6 +29,7 @@ Kind = Literal["insert", "update", "delete"]
 Changes = dict[str, tuple[Any, Any]]  # column -> (old, new), only columns whose value changed
 SERVER = "server"  # the author of what no account did (the session supervisor, the first start)
 _ACTOR = "cuffguard_actor"  # Session.info key: (user id, username) of the request's account
+_STORED = "cuffguard_audit_stored"  # Session.info key, during a flush: old values read from the store
 
 
 @dataclass(frozen=True)
@@ -52,6 +53,30 @@ AUDITED: dict[type, Describer] = {}
 def register(table: type, describe: Describer) -> None:
     """Audit every change of `table`'s rows: describe(row, kind, changes, session) -> the entries to write."""
     AUDITED[table] = describe
+
+
+_ROW_QUIET = frozenset({"id", "created_at", "updated_at", "created_by", "updated_by"})
+
+
+def row_describer(target_type: str, quiet: frozenset[str] = _ROW_QUIET) -> Describer:
+    """The describer of a plain table (`register(Plan, row_describer("plan"))`): `<type>.create` with its fields,
+    `<type>.update` with the changed ones before and after, `<type>.delete` with its fields before; the patient
+    is its `patient_id` column, if it has one; columns in `quiet` are left out."""
+
+    def describe(row: Any, kind: Kind, changes: Changes, _db: Session) -> list[Entry]:
+        patient_id = getattr(row, "patient_id", None)
+        if kind == "update":
+            changed = {k: v for k, v in changes.items() if k not in quiet}
+            if not changed:
+                return []
+            old, new = {k: v[0] for k, v in changed.items()}, {k: v[1] for k, v in changed.items()}
+            return [Entry(f"{target_type}.update", target_type, row.id, patient_id, old, new)]
+        fields = {a.key: getattr(row, a.key) for a in inspect(row).mapper.column_attrs if a.key not in quiet}
+        if kind == "insert":
+            return [Entry(f"{target_type}.create", target_type, row.id, patient_id, None, fields)]
+        return [Entry(f"{target_type}.delete", target_type, row.id, patient_id, fields, None)]
+
+    return describe
 
 
 def set_actor(db: Session, user: User) -> None:
@@ -90,14 +115,14 @@ def _row(db: Session, entry: Entry) -> dict[str, Any]:
     }  # fmt: skip
 
 
-def _changes(obj: Any) -> Changes:
+def _changes(obj: Any, stored: dict[str, Any]) -> Changes:
     state = inspect(obj)
     changes: Changes = {}
     for attr in state.mapper.column_attrs:
         history = state.attrs[attr.key].history
         if not history.has_changes():
             continue
-        old = history.deleted[0] if history.deleted else None
+        old = history.deleted[0] if history.deleted else stored.get(attr.key)
         new = history.added[0] if history.added else None
         if old != new:
             changes[attr.key] = (old, new)
@@ -110,21 +135,43 @@ def _entries(db: Session) -> Iterable[dict[str, Any]]:
             describe = AUDITED.get(type(obj))
             if describe is None:
                 continue
-            changes = _changes(obj) if kind == "update" else {}
+            changes = _changes(obj, db.info.get(_STORED, {}).get(id(obj), {})) if kind == "update" else {}
             if kind == "update" and not changes:
                 continue
             for entry in describe(obj, kind, changes, db):  # type: ignore[arg-type]
                 yield _row(db, entry)
 
 
+def _before_flush(db: Session, _context: Any, _instances: Any) -> None:
+    """Read the stored value of every changed column of an audited row whose old value is not in memory (it was
+    set while expired, e.g. after a rollback): its entry's `old` (after the flush the store has only the new)."""
+    stored: dict[int, dict[str, Any]] = {}
+    for obj in db.dirty:
+        if type(obj) not in AUDITED:
+            continue
+        state = inspect(obj)
+        keys = [a.key for a in state.mapper.column_attrs
+                if state.attrs[a.key].history.added and not state.attrs[a.key].history.deleted]  # fmt: skip
+        if not keys or state.identity is None:
+            continue
+        columns = [state.mapper.get_property(k).columns[0] for k in keys]
+        where = [c == v for c, v in zip(state.mapper.primary_key, state.identity, strict=True)]
+        row = db.connection().execute(select(*columns).where(*where)).one_or_none()
+        if row is not None:
+            stored[id(obj)] = dict(zip(keys, row, strict=True))
+    db.info[_STORED] = stored
+
+
 def _after_flush(db: Session, _context: Any) -> None:
     rows = list(_entries(db))
+    db.info.pop(_STORED, None)
     if rows:
         db.connection().execute(insert(AuditEntry), rows)
 
 
 def install(maker: sessionmaker[Session]) -> None:
     """Audit the changes of every session `maker` makes."""
+    event.listen(maker, "before_flush", _before_flush)
     event.listen(maker, "after_flush", _after_flush)
 
 

@@ -51,8 +51,9 @@ async def session_report(
     summary = row.summary or (log_summary(log, row.id) if log.is_file() else None)
 
     def build() -> ReportContent:
-        report = ReportContent(title=f"cuffguard session report: session {row.id}, {patient.name}")
-        report.sections = [("Patient", patient_rows(patient)), ("Plan", session_rows(row)),
+        zone = context.settings.timezone
+        report = ReportContent(title=f"cuffguard session report: session {row.id}, {patient.name}", zone=zone)
+        report.sections = [("Patient", patient_rows(patient)), ("Plan", session_rows(row, zone)),
                            ("Figures", figure_rows(summary))]  # fmt: skip
         chart = session_chart(log, context.settings.tmp_dir)
         report.charts = [chart] if chart else []
@@ -65,7 +66,12 @@ async def session_report(
 
 @router.get("/api/patients/{patient_id}/report", response_class=Response, responses=RESPONSES)
 async def course_report(
-    patient_id: PatientId, user: PatientReader, db: DbDep, request: Request, format: Format = "html"
+    patient_id: PatientId,
+    user: PatientReader,
+    context: ContextDep,
+    db: DbDep,
+    request: Request,
+    format: Format = "html",
 ) -> Response:
     """The course of sessions: the patient, one row per ended session, and the progress chart; signed as above."""
     from app.progress_figure import progress_png
@@ -74,7 +80,8 @@ async def course_report(
     entries = progress.progress(db, patient_id)
 
     def build() -> ReportContent:
-        report = ReportContent(title=f"cuffguard course report: {patient.name}, {len(entries)} sessions")
+        title = f"cuffguard course report: {patient.name}, {len(entries)} sessions"
+        report = ReportContent(title=title, zone=context.settings.timezone)
         report.sections = [("Patient", patient_rows(patient))]
         header, rows = progress_table(entries)
         report.tables = [("Sessions", header, rows)]
