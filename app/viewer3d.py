@@ -149,10 +149,13 @@ class StrainSphereViewer:
         import viser  # its web client and asyncio server: loaded only when the view is on
 
         self._server = viser.ViserServer(host=self._host, port=self._port, label="cuffguard", verbose=False)
-        # for the patient: dark (the white arm shows), no logo, share button or open control panel (the legend is
-        # the patient view's, beside the frame)
-        self._server.gui.configure_theme(control_layout="collapsible", control_width="small", dark_mode=True,
-                                         show_logo=False, show_share_button=False)  # fmt: skip
+        # for the patient: dark (the white arm shows), no logo or share button, and viser's control panel (its
+        # developer tools) docked right and minimized to a rail, for every client that connects (the legend is the
+        # patient view's, beside the frame)
+        gui = self._server.gui
+        gui.configure_theme(control_width="small", dark_mode=True, show_logo=False, show_share_button=False)
+        gui.main_panel.dock_right()
+        gui.main_panel.minimize()
         scene = self._server.scene
         scene.set_up_direction("+z")
         scene.add_grid("/floor", width=2.0, height=2.0, cell_size=0.1)
