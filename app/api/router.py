@@ -7,6 +7,7 @@ from fastapi import APIRouter
 from app.api.routes import (
     audit,
     auth,
+    clinicians,
     jobs,
     maps,
     options,
@@ -29,6 +30,7 @@ for module in (
     users,
     options,
     patients,
+    clinicians,
     progress,
     registration,
     thresholds,

@@ -1,7 +1,7 @@
 """`cuffguard serve`: the session server (FastAPI + uvicorn) on a data folder.
 
     cuffguard serve [--host 127.0.0.1] [--port 8000] [--data DIR] [--viewer-port 8081|off] [--fri-robot HOST[:PORT]]
-                    [--ssl-certfile CERT --ssl-keyfile KEY] [--dev]
+                    [--ssl-certfile CERT --ssl-keyfile KEY] [--log-patient-name] [--dev]
 
 Flags override the environment (CUFFGUARD_HOST, CUFFGUARD_PORT, CUFFGUARD_DATA; see app/core/config.py).
 --port 0 binds any free port; the server prints the address it listens on ("cuffguard: serving on ...").
@@ -69,6 +69,10 @@ def add_commands(sub: Any) -> None:
         help="the clinic's time zone for the times shown (IANA name, e.g. Europe/Amsterdam; default"
         " $CUFFGUARD_TIMEZONE or UTC); stored times stay UTC",
     )  # fmt: skip
+    p.add_argument(
+        "--log-patient-name", action="store_true", default=None,
+        help="session logs name the patient by name (default $CUFFGUARD_LOG_PATIENT_NAME or by id: 'patient 12')",
+    )  # fmt: skip
     p.add_argument("--ssl-certfile", default=None, help="serve HTTPS with this certificate (PEM; docs/security.md)")
     p.add_argument("--ssl-keyfile", default=None, help="and its private key (PEM)")
     p.add_argument("--dev", action="store_true", help="development mode (accepts weak given secrets)")
@@ -96,6 +100,7 @@ def cmd_serve(args: argparse.Namespace) -> int:
     try:
         settings = Settings.from_env(
             host=args.host, port=args.port, data_dir=args.data, environment="development" if args.dev else None,
+            log_patient_name=args.log_patient_name,
             viewer_port=args.viewer_port, fri_robot=args.fri_robot, timezone=args.timezone,
         )  # fmt: skip
     except ValidationError as exc:

@@ -22,6 +22,8 @@
                                  address and the client's UDP port (default 30200; app/core/robots.py); default
                                  none: only the MuJoCo stand-in
     CUFFGUARD_FRI_SEND_PERIOD_MS the send period its robot application is set to, 1..5 ms (default 2: 500 Hz)
+    CUFFGUARD_LOG_PATIENT_NAME   1: the session logs name the patient by name (default 0: by id, "patient 12";
+                                 a log leaves the clinic more often than the store does)
     CUFFGUARD_TIMEZONE           the clinic's time zone (an IANA name: Europe/Amsterdam; default UTC): the times
                                  the dashboard, the reports and the audit export show (stored and in the API: UTC)
 
@@ -68,6 +70,9 @@ class Settings(BaseModel):
     )
     max_upload_bytes: int = Field(default=256 * 1024 * 1024, ge=1, description="largest strain-map upload in bytes")
     public_docs: bool = Field(default=False, description="the API docs and schema for anyone, not only logged in")
+    log_patient_name: bool = Field(
+        default=False, description="the session log names the patient by name; False: by id ('patient 12')"
+    )
     fri_robot: FriRobot | None = Field(default=None, description="a robot over FRI; None: the stand-in only")
     timezone: str = Field(
         default="UTC", min_length=1, max_length=64, description="the clinic's time zone (IANA name) for display"
@@ -150,6 +155,7 @@ class Settings(BaseModel):
             "viewer_port": "CUFFGUARD_VIEWER_PORT",
             "map_scheduler": "CUFFGUARD_MAP_SCHEDULER",
             "public_docs": "CUFFGUARD_PUBLIC_DOCS",
+            "log_patient_name": "CUFFGUARD_LOG_PATIENT_NAME",
             "fri_robot": "CUFFGUARD_FRI_ROBOT",
             "fri_send_period_ms": "CUFFGUARD_FRI_SEND_PERIOD_MS",
             "timezone": "CUFFGUARD_TIMEZONE",

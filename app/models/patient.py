@@ -3,12 +3,22 @@
 from __future__ import annotations
 
 import math
-from datetime import datetime
+from datetime import date, datetime
 from typing import Literal, Self, get_args
 
-from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
+from pydantic import BaseModel, ConfigDict, Field, ValidationInfo, field_validator, model_validator
 
 from app.models.common import DisplayName, Finite
+from app.models.ids import StrictId
+from app.models.patient_identity import (
+    DIAGNOSIS_CHARS,
+    MAX_AGE_YEARS,
+    RECORD_NUMBER_CHARS,
+    DateOfBirth,
+    Diagnosis,
+    RecordNumber,
+    SurgeryDate,
+)
 from app.models.threshold import ThresholdBase, ThresholdStored
 from controller.body_size import BodyMass, UpperArmLength
 from controller.control.config import Matrix3, PatientPlacement, Vector3
@@ -85,6 +95,29 @@ class PatientBase(BaseModel):
     )
     range_of_motion: RangeOfMotion = Field(default_factory=RangeOfMotion, description="allowed angles, degrees")
     notes: str = Field(default="", max_length=10000, description="free text")
+    # the clinic's identifiers and clinical facts (app.models.patient_identity: their rules)
+    record_number: RecordNumber | None = Field(
+        default=None, description=f"the hospital's record number: trimmed, 1..{RECORD_NUMBER_CHARS} characters,"
+        " unique in the clinic (without case; 409 if another patient has it)",
+    )  # fmt: skip
+    date_of_birth: DateOfBirth | None = Field(
+        default=None, description=f"YYYY-MM-DD: not in the future, at most {MAX_AGE_YEARS} years ago"
+    )
+    diagnosis: Diagnosis = Field(default="", description=f"free text on one line, at most {DIAGNOSIS_CHARS} characters")
+    surgery_date: SurgeryDate | None = Field(
+        default=None, description="YYYY-MM-DD: not before the date of birth, at most a year ahead"
+    )
+    responsible_clinician_id: StrictId | None = Field(
+        default=None, description="the responsible clinician: an active clinician account's id (GET /api/clinicians)"
+    )
+
+    @field_validator("surgery_date")
+    @classmethod
+    def _surgery_after_birth(cls, value: date | None, info: ValidationInfo) -> date | None:
+        born = info.data.get("date_of_birth")
+        if value is not None and born is not None and value < born:
+            raise ValueError(f"{value.isoformat()} is before the date of birth ({born.isoformat()})")
+        return value
 
     @field_validator("p_base_shoulder_m")
     @classmethod
@@ -120,13 +153,23 @@ class PatientUpdate(BaseModel):
     R_base_shoulder: Matrix3 | None = Field(default=None, description="rotation matrix, rows")
     range_of_motion: RangeOfMotion | None = Field(default=None, description="degrees")
     notes: str | None = Field(default=None, max_length=10000)
+    record_number: RecordNumber | None = Field(default=None, description="null: none")
+    date_of_birth: DateOfBirth | None = Field(default=None, description="YYYY-MM-DD; null: unknown")
+    diagnosis: Diagnosis | None = None
+    surgery_date: SurgeryDate | None = Field(default=None, description="YYYY-MM-DD; null: none")
+    responsible_clinician_id: StrictId | None = Field(default=None, description="null: none")
 
 
 class PatientPublic(PatientBase):
     id: int
     name: str = Field(description="display name or pseudonym")  # as stored: a record older than the rule still lists
     threshold: ThresholdStored | None = Field(description="the current threshold (null: none set yet)")
+    # as stored: checked when written (a date of birth may pass 120 years later)
+    date_of_birth: date | None = Field(description="YYYY-MM-DD")
+    surgery_date: date | None = Field(description="YYYY-MM-DD")
     archived: bool
+    responsible_clinician: str | None = Field(description="the responsible clinician's username (null: none)")
+    last_session_at: datetime | None = Field(description="UTC: when the patient's latest session started")
     created_at: datetime = Field(description="UTC")
     updated_at: datetime = Field(description="UTC")
 

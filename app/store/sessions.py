@@ -64,8 +64,9 @@ def _config(data: SessionCreate, profile: dict[str, Any], maps: Path, threshold:
 
 
 def create_session(db: Session, data_dir: Path, maps_dir: Path, data: SessionCreate, by: str,
-                   fri_robot: FriRobot | None = None) -> SessionRecord:  # fmt: skip
-    """A new session (validated into its SessionConfig); on `fri`, the server's robot over FRI (None: refused)."""
+                   fri_robot: FriRobot | None = None, log_patient_name: bool = False) -> SessionRecord:  # fmt: skip
+    """A new session (validated into its SessionConfig); on `fri`, the server's robot over FRI (None: refused).
+    Its log names the patient by id, or by name with `log_patient_name` (app.store.patients.control_profile)."""
     robot, backend = session_backend(data, fri_robot)
     patient = get_active_patient(db, data.patient_id)
     maps = get_maps(db, patient.id, data.map_id) if data.map_id is not None else latest_maps(db, patient.id)
@@ -82,8 +83,9 @@ def create_session(db: Session, data_dir: Path, maps_dir: Path, data: SessionCre
     )  # fmt: skip
     db.add(row)
     db.flush()
+    profile = control_profile(patient, log_patient_name)
     row.config = _config(
-        data, control_profile(patient), stored_path(maps_dir, maps), threshold.for_zones(tuple(maps.tendons)), rom,
+        data, profile, stored_path(maps_dir, maps), threshold.for_zones(tuple(maps.tendons)), rom,
         log_path(data_dir, row.id), backend,
     )  # fmt: skip
     db.commit()
@@ -128,6 +130,7 @@ def active_sessions(db: Session) -> list[SessionRecord]:
 def check_can_start(db: Session, row: SessionRecord) -> None:
     if row.status != "created":
         raise Conflict(f"session {row.id} is {row.status}; only a created session can be started")
+    get_active_patient(db, row.patient_id)  # archived since the session was created: read-only, no session (409)
     other = active_on_robot(db, row.robot)
     if other is not None:
         raise Conflict(f"robot {row.robot} runs session {other.id} ({other.status}); stop it first")

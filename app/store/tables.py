@@ -6,10 +6,10 @@ the per-patient range of motion and thresholds as the API models dump them).
 
 from __future__ import annotations
 
-from datetime import UTC, datetime
+from datetime import UTC, date, datetime
 from typing import Any
 
-from sqlalchemy import JSON, Boolean, DateTime, Float, ForeignKey, Integer, String, Text, TypeDecorator, false
+from sqlalchemy import JSON, Boolean, Date, DateTime, Float, ForeignKey, Integer, String, Text, TypeDecorator, false
 from sqlalchemy.engine import Dialect
 from sqlalchemy.orm import DeclarativeBase, Mapped, mapped_column
 
@@ -77,6 +77,16 @@ class Patient(Base):
     archived: Mapped[bool] = mapped_column(Boolean, default=False)
     created_at: Mapped[datetime] = mapped_column(UTCDateTime, default=utc_now)
     updated_at: Mapped[datetime] = mapped_column(UTCDateTime, default=utc_now)
+    # the clinic's identifiers (app.models.patient_identity); the record number is unique (also without case: the
+    # store checks that), NULL for none
+    record_number: Mapped[str | None] = mapped_column(String(40), unique=True, index=True)
+    date_of_birth: Mapped[date | None] = mapped_column(Date)
+    diagnosis: Mapped[str] = mapped_column(String(300), default="", server_default="")
+    surgery_date: Mapped[date | None] = mapped_column(Date)
+    # (use_alter: users and patients refer to each other; the name is the migration's)
+    responsible_clinician_id: Mapped[int | None] = mapped_column(
+        ForeignKey("users.id", use_alter=True, name="fk_patients_responsible_clinician"), index=True
+    )
 
 
 class ThresholdChange(Base):

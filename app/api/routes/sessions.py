@@ -34,14 +34,21 @@ def create_session(data: SessionCreate, user: SessionOperator, context: ContextD
     newest strain maps and current threshold; the patient's range of motion always applies. Backend `mujoco`
     only (`fri`: 422, not available yet)."""
     s = context.settings
-    return sessions.to_public(sessions.create_session(db, s.data_dir, s.maps_dir, data, user.username, s.fri_robot))
+    return sessions.to_public(
+        sessions.create_session(db, s.data_dir, s.maps_dir, data, user.username, s.fri_robot, s.log_patient_name)
+    )
 
 
 @router.get("", response_model=list[SessionPublic])
 def list_sessions(
-    _: SessionOperator, db: DbDep, patient_id: Annotated[int | None, ID_TEXT, Query(ge=1, le=MAX_ID)] = None
+    user: CurrentUser, db: DbDep, patient_id: Annotated[int | None, ID_TEXT, Query(ge=1, le=MAX_ID)] = None
 ) -> list[SessionPublic]:
-    """Every session (or one patient's), oldest first, with the log's summary once a session has ended."""
+    """Every session (or one patient's), oldest first, with the log's summary once a session has ended. A
+    patient account: its own patient's only (another patient_id: 403)."""
+    if user.role == "patient":
+        if user.patient_id is None or patient_id not in (None, user.patient_id):
+            raise Forbidden("a patient account may read only its own sessions")
+        patient_id = user.patient_id
     return [sessions.to_public(r, r.summary) for r in sessions.list_sessions(db, patient_id)]
 
 
