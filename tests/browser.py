@@ -12,6 +12,7 @@ waits by polling page.evaluate, and checks that no page breaks the policy).
 from __future__ import annotations
 
 import os
+import re
 from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
@@ -22,6 +23,9 @@ CHROMIUM = Path(os.environ.get("CUFFGUARD_CHROMIUM", "/usr/bin/chromium"))
 FLAGS = ["--headless", "--no-sandbox", "--disable-gpu", "--disable-background-networking", "--disable-quic",
          "--no-first-run", "--disable-component-update", "--disable-sync"]  # fmt: skip
 
+
+# any URL but this machine's (the server under test) and the page's own data: and blob: URLs
+LEAVES_LOCALHOST = re.compile(r"^(?!(?:https?|wss?)://127\.0\.0\.1[:/]|data:|blob:)")
 
 _shared: dict[str, Any] = {}
 
@@ -62,15 +66,15 @@ class Page:
         self.external: list[str] = []
         self.page.on("pageerror", lambda e: self.errors.append(f"page error: {e}"))
         self.page.on("console", lambda m: m.type == "error" and self.errors.append(f"console: {m.text}"))
-        self.page.route("**/*", self._route)
+        # Only requests that leave 127.0.0.1 are routed (matched by the regex in Playwright's driver): a routed
+        # request waits for this Python handler, which the sync API runs only while the test is inside a Playwright
+        # call. Routing every request made a click's fetch wait, unsent, while a test polled the API with
+        # time.sleep (found: a Pause click in the browser had no effect for 10 s in CI).
+        self.page.route(LEAVES_LOCALHOST, self._abort_external)
 
-    def _route(self, route: Any) -> None:
-        url = route.request.url
-        if url.startswith(("http://127.0.0.1", "ws://127.0.0.1", "data:", "blob:")):
-            route.continue_()
-        else:
-            self.external.append(url)
-            route.abort()
+    def _abort_external(self, route: Any) -> None:
+        self.external.append(route.request.url)
+        route.abort()
 
     def login(self, username: str, password: str) -> None:
         self.page.fill("#username", username)
