@@ -1,7 +1,9 @@
-"""The patient view in a real headless Chromium, on a real-time session of the demo patient (exp3, 200 Hz):
-frames drawn per second, the time to draw a frame, and the latency from the control process to the screen (a
-message's wall_ns, stamped when it leaves the control process, to the first frame that shows it; one clock, one
-machine). Then the same with the 3D view (viser, software WebGL here) open beside it. Starts its own server.
+"""The patient view in a real headless Chromium, on a real-time session of the demo patient (exp3, 200 Hz), as
+the clinician's session screen (the live traces beside the map): frames drawn per second, the time to draw a
+frame (the map), the intervals between frames, the traces' redraw time, and the latency from the control
+process to the screen (a message's wall_ns, stamped when it leaves the control process, to the first frame that
+shows it; one clock, one machine). Then the same with the 3D view (viser, software WebGL here) open beside it.
+Starts its own server.
 
     .venv/bin/python -m bench.web [--seconds 10]
 
@@ -38,7 +40,8 @@ def _measure(page: Any, seconds: float) -> dict[str, float]:
     after = page.evaluate(
         "({f: window.cuffguardView.frames, m: window.cuffguardView.messages,"
         " d: window.cuffguardView.drawMs.slice(), l: window.cuffguardView.latencyMs.slice(),"
-        " i: window.cuffguardView.frameMs.slice()})"
+        " i: window.cuffguardView.frameMs.slice(),"
+        " r: (window.cuffguardView.traces || {redrawMs: []}).redrawMs.slice()})"
     )
     wall = time.monotonic() - t0
     draw, latency, interval = np.array(after["d"]), np.array(after["l"]), np.array(after["i"])
@@ -54,6 +57,8 @@ def _measure(page: Any, seconds: float) -> dict[str, float]:
         "draw_p95_ms": float(np.percentile(draw, 95)),
         "frame_p95_ms": float(np.percentile(interval, 95)),
         "frame_max_ms": float(np.max(interval)),
+        # the clinician's live traces (web/traces.js), redrawn at most 4 times a second: the time of one redraw
+        "traces_redraw_median_ms": float(np.median(after["r"])) if after["r"] else float("nan"),
         "latency_median_ms": float(np.median(latency)),
         "latency_p95_ms": float(np.percentile(latency, 95)),
     }
@@ -61,9 +66,10 @@ def _measure(page: Any, seconds: float) -> dict[str, float]:
 
 def _line(label: str, r: dict[str, float]) -> str:
     return (
-        f"  {label:28s} {r['fps']:5.1f} frames/s ({r['messages_s']:.0f} messages/s); draw median "
+        f"  {label:36s} {r['fps']:5.1f} frames/s ({r['messages_s']:.0f} messages/s); draw median "
         f"{r['draw_median_ms']:.2f} ms, p95 {r['draw_p95_ms']:.2f} ms; frame interval p95 {r['frame_p95_ms']:.1f} ms,"
-        f" max {r['frame_max_ms']:.0f} ms; control process -> screen median "
+        f" max {r['frame_max_ms']:.0f} ms; traces' redraw median {r['traces_redraw_median_ms']:.2f} ms;"
+        " control process -> screen median "
         f"{r['latency_median_ms']:.1f} ms, p95 {r['latency_p95_ms']:.1f} ms"
     )
 
@@ -81,10 +87,19 @@ def bench_web(seconds: float = 10.0, runs: int = 3) -> None:
         try:
             api, _ = login(url)
             results: dict[str, list[dict[str, float]]] = {}
-            for label, with_3d in (("2D view", False), ("2D view, 3D view open", True)):
+            patient = ("bench-patient", "a-long-patient-password")
+            api.post("/api/users", json={"username": patient[0], "password": patient[1], "role": "patient",
+                                         "patient_id": 1})  # fmt: skip
+            clinician = ("clinician", PASSWORD)
+            conditions = (
+                ("2D view, the patient's (no traces)", False, patient),
+                ("2D view, the clinician's (traces)", False, clinician),
+                ("2D view, 3D view open", True, clinician),
+            )
+            for label, with_3d, account in conditions:
                 for _ in range(3):  # a real-time session that a stall ends in the safe state: another try
                     try:
-                        results[label] = _condition(api, browser, url, runs, seconds, with_3d)
+                        results[label] = _condition(api, browser, url, runs, seconds, with_3d, account)
                         break
                     except SessionEnded as exc:
                         print(f"  ({label}: the session ended early, {exc}; again)")
@@ -98,22 +113,28 @@ def bench_web(seconds: float = 10.0, runs: int = 3) -> None:
     def median(rs: list[dict[str, float]]) -> dict[str, float]:
         return {k: float(np.median([r[k] for r in rs])) for k in rs[0]}
 
-    a, b = median(results["2D view"]), median(results["2D view, 3D view open"])
-    print(_line("2D view (medians of runs)", a))
-    print(_line("2D view, 3D view open", b))
-    print(f"  frames/s 2D alone / with the 3D view: {a['fps'] / max(b['fps'], 1e-9):.2f}x")
+    print("  (medians of runs)")
+    for label, _, _ in conditions:
+        print(_line(label, median(results[label])))
+    a, c = median(results[conditions[0][0]]), median(results[conditions[1][0]])
+    b = median(results[conditions[2][0]])
+    print(f"  frames/s the patient's / the clinician's with traces: {a['fps'] / max(c['fps'], 1e-9):.2f}x")
+    print(f"  frames/s the clinician's 2D alone / with the 3D view: {c['fps'] / max(b['fps'], 1e-9):.2f}x")
 
 
-def _condition(api: Any, browser: Any, url: str, runs: int, seconds: float, with_3d: bool) -> list[dict[str, float]]:
-    """`runs` measurements on a fresh real-time session in a fresh page (the 3D view open or not)."""
+def _condition(
+    api: Any, browser: Any, url: str, runs: int, seconds: float, with_3d: bool, account: tuple[str, str]
+) -> list[dict[str, float]]:
+    """`runs` measurements on a fresh real-time session in a fresh page, logged in as `account` (username,
+    password; a clinician's page has the live traces, a patient's not), the 3D view open or not."""
     body = {"patient_id": 1, "scenario": "exp3", "realtime": True, "duration_s": runs * seconds + 30, "rate_hz": 200}
     sid = api.post("/api/sessions", json=body).json()["id"]
     api.post(f"/api/sessions/{sid}/start").raise_for_status()
     page = browser.new_page(viewport={"width": 1280, "height": 900}, bypass_csp=True)  # wait_for_function evaluates
     try:
         page.goto(f"{url}/patient/{sid}")
-        page.fill("#username", "clinician")
-        page.fill("#password", PASSWORD)
+        page.fill("#username", account[0])
+        page.fill("#password", account[1])
         page.click("button[type=submit]")
         page.wait_for_function("window.cuffguardView && window.cuffguardView.messages > 50", timeout=30000)
         if with_3d:
