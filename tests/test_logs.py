@@ -300,6 +300,9 @@ def test_a_fault_in_the_scene_stops_the_scene_only(tmp_path: Path) -> None:
     from controller.control.log_writer import LogWriter
 
     class BrokenScene:
+        def prepare(self) -> None:
+            pass
+
         def messages(self, t_ns: int, packed: list) -> Any:
             raise ValueError("a bad ellipse")
 
@@ -326,3 +329,90 @@ def test_a_fault_in_the_scene_stops_the_scene_only(tmp_path: Path) -> None:
     assert log.topics["/arm/actual"].messages == 0  # no JSON in the protobuf channel
     (warning,) = [m for _, m in log.dicts("/events")]
     assert warning["kind"] == "warning" and "a bad ellipse" in warning["reason"]
+
+
+def _demo_writer_parts() -> tuple[Any, Any]:
+    """The demo patient's tick builder and 3D scene (no zones), as a session hands them to its log writer."""
+    from controller.control.log_scene import SceneBuilder
+    from controller.control.records import TickMessageBuilder
+    from controller.control.strain_probe import StrainProbe
+    from controller.maps import StrainMapSet
+    from controller.shoulder import ShoulderFrame
+
+    repo = Path(__file__).resolve().parents[1]
+    maps = StrainMapSet.load(repo / "profiles" / "demo" / "strainmaps.npz")
+    shoulder = ShoulderFrame(np.eye(3), np.array([0.6, 0.0, 0.4]), 0.3)
+    scene = SceneBuilder(shoulder, maps.ar, maps.pe, maps.se, maps.strain, tuple(maps.tendons),
+                         {"threshold": 2.4, "zones": []})  # fmt: skip
+    return TickMessageBuilder(StrainProbe(maps), shoulder), scene
+
+
+def _packed_tick(k: int) -> list:
+    """A tick in records.pack_tick's layout (an arm at rest at [-60, 95, 60], k only moves the joints a little)."""
+    R, p = np.eye(3).ravel().tolist(), [0.6, 0.0, 0.1]
+    maps = [[7, -62.0, 0.5, 95.0, 60.0, False], [8, -58.0, 0.5, 95.0, 60.0, False]]
+    return [[1e-4 * k] * 7, [0.0] * 7, [0.0] * 7, [0.0] * 7, [-60.0, 95.0, 60.0], [-60.0, 95.0, 60.0],
+            [-60.0, 95.0, 60.0], R, p, R, p, [0.0] * 3, [0.0] * 3, [0.0] * 3, [0.0] * 3, False, False, False,
+            maps, 1]  # fmt: skip
+
+
+def _skipped_in(log: Any) -> int:
+    reasons = [m["reason"] for _, m in log.dicts("/events") if m["kind"] == "warning"]
+    return sum(int(r.split("skipped ")[1].split(" ticks")[0]) for r in reasons if "3D scene skipped" in r)
+
+
+def test_a_writer_behind_the_loop_drops_the_scene_first_counts_it_and_keeps_every_state_tick(tmp_path: Path) -> None:
+    """The loop hands its writer 4 s of ticks at once (far faster than the writer draws them): the writer is behind,
+    so it drops the 3D scene of the ticks it is late on (log_writer.SCENE_MAX_LAG_S) and says how many in /events;
+    every state topic still has every tick, and the scene is back once it has caught up (the last tick has it)."""
+    from controller.control.session_log import SessionLog
+
+    builder, scene = _demo_writer_parts()
+    path = tmp_path / "behind.mcap"
+    n = 2000
+    with SessionLog(path, {"profile": "test"}, start_ns=0, builder=builder, scene=scene) as log:
+        for k in range(n):
+            log.write_tick(k * 0.002, _packed_tick(k))
+        assert log.healthy, log.failure
+    read = open_log(path)
+    assert read.complete
+    for topic in ("/joint_state", "/shoulder/angles", "/strain", "/safety", "/wrench", "/shoulder/torques"):
+        assert read.topics[topic].messages == n, topic
+    skipped = _skipped_in(read)
+    drawn = read.topics["/arm/actual"].messages
+    assert skipped > n // 4, skipped  # the writer was behind for most of the burst and dropped those scenes
+    assert drawn + skipped == n and read.topics["/arm/reference"].messages == drawn
+    assert read.topics["/scene/robot"].messages == 1 and read.topics["/scene/strain_sphere"].messages >= 1
+    last_t = read.table("/arm/actual")["t_s"][-1]
+    assert last_t == pytest.approx(read.table("/joint_state")["t_s"][-1]), last_t  # caught up: the scene is back
+
+
+def test_the_scene_is_dropped_exactly_where_the_writer_lags_more_than_its_bound(tmp_path: Path) -> None:
+    """The rule itself, in the writer: a tick more than SCENE_MAX_LAG_S older than the newest frame read gets no
+    scene; one within it does; the count is said before the flush (so a kill keeps it with the chunk it is in)."""
+    import io as _io
+
+    from controller.control.log_writer import SCENE_MAX_LAG_S, LogWriter
+
+    class Status:
+        def send(self, _: object) -> None:
+            pass
+
+    builder, scene = _demo_writer_parts()
+    f = _io.BytesIO()
+    status: Any = Status()
+    writer = LogWriter(f, status, builder, scene, 0.25, 0)
+    writer.start({"start_ns": "0"}, {}, 0)
+    dt_ns, batch = 2_000_000, 100  # 500 Hz; each batch read at once: its newest frame is 0.198 s after its first
+    for first in range(0, 300, batch):
+        writer.newest_ns = (first + batch - 1) * dt_ns
+        for k in range(first, first + batch):
+            writer.frame("t", "", k * dt_ns, _packed_tick(k))
+    writer.finish()
+    path = tmp_path / "rule.mcap"
+    path.write_bytes(f.getvalue())
+    log = open_log(path)
+    within = int(SCENE_MAX_LAG_S * 1e9) // dt_ns + 1  # ticks per batch within the bound (its last 26 at 500 Hz)
+    assert log.topics["/strain"].messages == 300
+    assert log.topics["/arm/actual"].messages == 3 * within
+    assert _skipped_in(log) == 3 * (batch - within) == writer.scene_skipped

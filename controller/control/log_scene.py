@@ -165,6 +165,13 @@ class SceneBuilder:
         self._zones = [list(z) for z in zones.get("zones", [])]
         self._zones_version = version
 
+    def prepare(self) -> None:
+        """Build what the first drawing needs (the robot model, its Pinocchio data), so that it is not built on a
+        tick: the log writer calls this at its start, before the loop's first tick."""
+        model = self._robot_model().pinocchio_model
+        if self._data is None:
+            self._data = model.createData()
+
     def _robot_model(self) -> Any:
         if self._robot is None:
             from controller.robot.model import RobotModel

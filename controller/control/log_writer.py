@@ -5,6 +5,12 @@ schemas, rounded to the precision of controller.control.log_precision; the 3D sc
 as protobuf in Foxglove's well-known schemas. zstd chunks, flushed to the OS every `flush_interval_s` of log time.
 A fault in the scene (a drawing) stops only the scene's topics, with a warning event saying why; the session goes on.
 
+A writer behind the loop keeps the log's promise (a kill of the whole process group loses at most the last flush
+interval) by dropping the scene first: a tick more than `SCENE_MAX_LAG_S` of log time older than the newest frame
+the writer has read gets no scene messages (the scene is half the writer's work); the project's own topics (state,
+commands, events) are always written, every tick. The ticks whose scene was dropped are counted in the log: one
+warning event on /events per flush interval that dropped any ("the log's 3D scene skipped N ticks ...").
+
 A full disk ends the session in the safe state, never silently (issue 12):
 - Before each flush the writer checks the free space of the log's file system. Below `reserve_bytes` (room for
   the summary, the footer, the server's records), it says so to the control process (which enters the safe state
@@ -37,6 +43,7 @@ from controller.control.messages import CHANNELS
 
 Builder = Callable[[list], Mapping[str, Mapping[str, Any]]]
 CHUNK_BYTES = 1024 * 1024  # uncompressed; a flush closes the chunk earlier (at 500 Hz, ~0.25 s is ~150 kB)
+SCENE_MAX_LAG_S = 0.05  # log time the writer may lag its newest frame and still draw the scene (25 ticks at 500 Hz)
 SUMMARY_BYTES_PER_CHUNK = 400  # a chunk index in the summary, with its message-index offsets per channel
 _ZONES_NAME = re.compile(r"zones-v(\d+)\.json")
 
@@ -83,6 +90,10 @@ class LogWriter:
         self.chunks = 0
         self.encode = msgspec.json.Encoder().encode
         self.threshold: list[float] = []  # per tendon, percent: of the zones in force (on /strain)
+        self.newest_ns: int | None = None  # log time of the newest frame read (writer_main sets it per batch)
+        self.max_lag_ns = int(SCENE_MAX_LAG_S * 1e9)
+        self.scene_skipped = 0  # ticks whose scene was dropped because the writer was behind
+        self._skipped_said = 0  # of those, already counted in a warning event
 
     def start(self, metadata: Mapping[str, str], attachments: Mapping[str, tuple[str, bytes]], start_ns: int) -> None:
         self.mcap.start(profile="", library="cuffguard")
@@ -104,6 +115,11 @@ class LogWriter:
             self.mcap.add_attachment(start_ns, start_ns, name, media_type, data)
             if _ZONES_NAME.fullmatch(name):
                 self._zones_in_force(data)
+        if self.scene is not None:
+            try:
+                self.scene.prepare()  # the robot model now, before the loop's first tick, not on the hot path
+            except Exception as exc:  # a drawing must never end a session: see _scene
+                self._scene_failed(start_ns, exc)
         self.flush()
 
     def fail(self, reason: str) -> None:
@@ -140,7 +156,10 @@ class LogWriter:
                         message = {**message, "threshold": self.threshold}
                     self.mcap.add_message(channel, t_ns, self.encode(self.round(topic, message)), t_ns)
             if self.scene is not None:
-                self._scene(t_ns, body)
+                if self.newest_ns is not None and self.newest_ns - t_ns > self.max_lag_ns:
+                    self.scene_skipped += 1  # behind: the state first, the drawing later (class docstring)
+                else:
+                    self._scene(t_ns, body)
         elif kind == "w":
             self.mcap.add_message(self.channels[name], t_ns, self.encode(self.round(name, body)), t_ns)
         elif kind == "a":
@@ -156,8 +175,24 @@ class LogWriter:
         if self.last_flush is None:
             self.last_flush = t_ns
         elif t_ns - self.last_flush >= self.flush_ns:
+            self._say_skipped(t_ns)
             self.flush()
             self.last_flush = t_ns
+
+    def _say_skipped(self, t_ns: int) -> None:
+        """The ticks whose scene was dropped since the last such event, as a warning event (before the flush)."""
+        n = self.scene_skipped - self._skipped_said
+        if n <= 0:
+            return
+        self._skipped_said = self.scene_skipped
+        event = {
+            "kind": "warning",
+            "state": "",
+            "reason": f"the log's 3D scene skipped {n} ticks: its writer was behind the loop",
+            "detail": f"scene dropped where the writer lagged its newest frame by more than {SCENE_MAX_LAG_S:g} s; "
+            f"{self.scene_skipped} ticks so far; the session's own topics are complete",
+        }
+        self.mcap.add_message(self.channels["/events"], t_ns, self.encode(event), t_ns)
 
     def _scene(self, t_ns: int, packed: list) -> None:
         assert self.scene is not None
@@ -189,6 +224,8 @@ class LogWriter:
         return dict(zones)
 
     def finish(self) -> None:
+        if not self.events_only and self.last_flush is not None:
+            self._say_skipped(self.last_flush)
         self.mcap.finish()
         self.f.flush()
 
@@ -227,13 +264,18 @@ def writer_main(
             continue  # keep reading, so the control process is never blocked; nothing more is written
         buffer += chunk
         offset = 0
+        frames = []  # every complete frame read: the newest one's time tells how far behind the writer is
+        while len(buffer) - offset >= 4:
+            size = int.from_bytes(buffer[offset : offset + 4], "little")
+            if len(buffer) - offset - 4 < size:
+                break
+            frames.append(unpack.decode(buffer[offset + 4 : offset + 4 + size]))
+            offset += 4 + size
+        del buffer[:offset]
+        if frames:
+            log.newest_ns = frames[-1][2]
         try:
-            while len(buffer) - offset >= 4:
-                size = int.from_bytes(buffer[offset : offset + 4], "little")
-                if len(buffer) - offset - 4 < size:
-                    break
-                kind, name, t_ns, body = unpack.decode(buffer[offset + 4 : offset + 4 + size])
-                offset += 4 + size
+            for kind, name, t_ns, body in frames:
                 try:
                     log.frame(kind, name, t_ns, body)
                 except DiskFull as exc:
@@ -242,7 +284,6 @@ def writer_main(
         except OSError as exc:
             log.failed = True
             log.fail(f"the session log cannot be written: {exc.strerror or exc}")
-        del buffer[:offset]
     if not log.failed:
         try:
             log.finish()
