@@ -6,6 +6,7 @@ import { api, clinicZoneName, formatTime, logout, setClinicZone, token, withLogi
 import { accountsPanel, ownPasswordForm } from "/web/accounts.js";
 import { auditPanel } from "/web/audit.js";
 import { registrationPanel, registrationText } from "/web/registration.js";
+import { plansPanel } from "/web/plans.js";
 
 let options = null; // GET /api/options: the names and bounds the server validates with (applyOptions)
 let patients = [];
@@ -14,6 +15,8 @@ let selected = null; // the open patient's record
 const $ = (selector, root = document) => root.querySelector(selector);
 // the shoulder registration panel (web/registration.js): after an acceptance the profile is shown anew
 const registration = registrationPanel($("#registration"), { onAccepted: (p) => openPatient(p.id) });
+// the therapy plans of the open patient (web/plans.js), built from the options once they are loaded
+const plans = plansPanel($("#plans"), { options: () => options });
 
 function el(tag, text, attrs = {}) {
   const e = document.createElement(tag);
@@ -303,7 +306,7 @@ async function openPatient(id) {
   options.tendons.forEach((t) => (form[t].value = (p.threshold && p.threshold.per_tendon_percent[t]) || ""));
   form.reason.value = "";
   fillEditForm(p);
-  await Promise.all([refreshHistory(), refreshSessions(), refreshMaps(), registration.show(p)]);
+  await Promise.all([refreshHistory(), refreshSessions(), refreshMaps(), registration.show(p), plans.show(p)]);
   await showPreview();
   await showProgress().catch((e) => ($("#progress-text").textContent = `No progress chart: ${e.message}`));
   $("#patient").scrollIntoView({ behavior: "instant", block: "start" });

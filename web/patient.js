@@ -379,15 +379,24 @@ function onMessage(m) {
     while (trail.length && trail[0].t < m.t - TRAIL_S) trail.shift();
   }
   updateReadout(m);
-  updateControls(m.state);
+  updateControls(m.state, true);
   if (pushTrace) pushTrace(m);
 }
 
 // ---- the clinician's controls: Pause / Resume / Stop and the session's threshold (API calls, audited there) --
 let controlsShown = false;
 
-function updateControls(state) {
+// A Pause or Resume the API took, until the telemetry shows the robot in that state: telemetry sent before the
+// control process took the command must not flip the button back (a click on a button that just moved is lost).
+let commanded = null; // { state, at } (performance.now(), ms)
+const COMMAND_CONFIRM_MS = 3000;
+
+function updateControls(state, fromTelemetry = false) {
   if (!controlsShown || stats.ended) return;
+  if (fromTelemetry && commanded) {
+    if (state !== commanded.state && performance.now() - commanded.at < COMMAND_CONFIRM_MS) return;
+    commanded = null;
+  }
   const paused = state === "paused";
   document.getElementById("pause").hidden = paused;
   document.getElementById("resume").hidden = !paused;
@@ -399,6 +408,7 @@ async function command(button, what) {
   button.disabled = true;
   try {
     const row = await api(`/api/sessions/${sessionId}/${what}`, { method: "POST" });
+    if (what !== "stop") commanded = { state: row.status, at: performance.now() };
     updateControls(row.status); // at once; the telemetry's state follows
   } catch (e) {
     box.textContent = `${what}: ${e.message}`;

@@ -3,12 +3,14 @@
 from __future__ import annotations
 
 from datetime import datetime
-from typing import Any, Literal, Self
+from typing import Annotated, Any, Literal, Self
 
 from pydantic import BaseModel, ConfigDict, Field, model_validator
 
 from app.models.common import Finite
 from app.models.ids import StrictId
+from app.models.patient import RangeOfMotion as PatientRangeOfMotion
+from app.models.plan_phase import PlanApplied, Week
 from app.models.threshold import ThresholdBase, ThresholdStored
 from controller.backends import ScenarioName
 from controller.control.backend_options import BackendKind
@@ -21,6 +23,12 @@ THESIS_ROM = RangeOfMotion()  # the held angles of a mode lie in the thesis's ra
 SessionStatus = Literal["created", "running", "paused", "stopping", "finished", "failed", "safe_state"]
 ACTIVE: tuple[str, ...] = ("running", "paused", "stopping")
 ENDED: tuple[str, ...] = ("finished", "failed", "safe_state")
+
+# a held angle of an exercise mode, within the thesis's ranges (degrees); a session's and a plan's
+HeldAr = Annotated[Finite, Field(ge=THESIS_ROM.ar[0], le=THESIS_ROM.ar[1])]
+HeldPe = Annotated[Finite, Field(ge=THESIS_ROM.pe[0], le=THESIS_ROM.pe[1])]
+HeldSe = Annotated[Finite, Field(ge=THESIS_ROM.se[0], le=THESIS_ROM.se[1])]
+SessionDuration = Annotated[float, Field(gt=0, le=4 * 3600, allow_inf_nan=False)]  # seconds, up to 4 h
 
 
 class Stiffness(BaseModel):
@@ -57,21 +65,24 @@ class SessionBase(BaseModel):
     map_id: StrictId | None = Field(default=None, description="strain-map set; default: the newest")
     threshold: ThresholdBase | None = Field(default=None, description="default: the patient's current threshold")
     mode: ModeName = Field(default="free", description="exercise mode")
-    mode_ar_deg: Finite | None = Field(default=None, ge=THESIS_ROM.ar[0], le=THESIS_ROM.ar[1],
-                                       description="held AR (fixed_ar), degrees")  # fmt: skip
-    mode_pe_deg: Finite | None = Field(default=None, ge=THESIS_ROM.pe[0], le=THESIS_ROM.pe[1],
-                                       description="held PE (fixed_position), deg")  # fmt: skip
-    mode_se_deg: Finite | None = Field(default=None, ge=THESIS_ROM.se[0], le=THESIS_ROM.se[1],
-                                       description="held SE (fixed_position), deg")  # fmt: skip
+    mode_ar_deg: HeldAr | None = Field(default=None, description="held AR (fixed_ar), degrees")
+    mode_pe_deg: HeldPe | None = Field(default=None, description="held PE (fixed_position), deg")
+    mode_se_deg: HeldSe | None = Field(default=None, description="held SE (fixed_position), deg")
     stiffness: Stiffness = Field(default_factory=Stiffness)
     backend: BackendKind = Field(
         default="mujoco", description="mujoco: the stand-in; fri: the server's robot over FRI (GET /api/options)"
     )
     scenario: ScenarioName = Field(default="exp3", description="the simulated patient's behaviour (MuJoCo stand-in)")
     seed: int = Field(default=0, ge=0, le=2**31, strict=True, description="drives the 'explore' scenario")
-    duration_s: float = Field(default=30.0, gt=0, le=4 * 3600, description="seconds")
+    duration_s: SessionDuration = Field(default=30.0, description="seconds")
     rate_hz: float = Field(default=500.0, ge=200, le=1000, description="control rate, Hz")
     realtime: bool = Field(default=True, description="false: simulate as fast as possible")
+    plan_id: StrictId | None = Field(
+        default=None, description="a therapy plan (GET /api/plans): its fields unless given here"
+    )
+    week_after_surgery: Week | None = Field(
+        default=None, description="the week that picks a plan's phase; default: from the profile's surgery date"
+    )
 
     @model_validator(mode="after")
     def _mode_angles(self) -> Self:
@@ -100,3 +111,7 @@ class SessionPublic(SessionBase):
     started_at: datetime | None = Field(description="UTC")
     finished_at: datetime | None = Field(description="UTC")
     summary: dict[str, Any] | None = Field(default=None, description="the log's summary (lists: ended sessions)")
+    plan: PlanApplied | None = Field(default=None, description="what it took from its plan (null: no plan)")
+    range_of_motion: PatientRangeOfMotion | None = Field(
+        default=None, description="its range of motion: the patient's, narrowed by the plan's (null: older records)"
+    )

@@ -87,12 +87,24 @@ def session_rows(row: SessionRecord, zone: str = "UTC") -> Rows:
     return [
         ("Session", f"{row.id}, {row.status}" + (f": {row.reason}" if row.reason else "")),
         ("Started", clinic_time(row.started_at, zone) if row.started_at else "never"),
+        *plan_rows(r.get("plan")),
         ("Exercise mode", str(r.get("mode", "")) + (f" (held {held})" if held else "")),
         ("Threshold", _threshold_text(r.get("threshold"))),
         ("Stiffness", ", ".join(f"{k} {v:g}" for k, v in stiffness.items()) or DEFAULT_STIFFNESS),
         ("Robot", f"{row.robot}" + (f", simulated patient {r['scenario']}" if simulated else "")),
         ("Created by", row.created_by),
     ]
+
+
+def plan_rows(plan: Any) -> Rows:
+    """The therapy plan a session was made from (its record's "plan"), if any: its name and id, and the phase."""
+    if not isinstance(plan, dict):
+        return []
+    phase = plan.get("phase")
+    weeks = f"; weeks {phase['from_week']}..{phase['to_week']} after surgery" if isinstance(phase, dict) else ""
+    label = f" ({phase['label']})" if isinstance(phase, dict) and phase.get("label") else ""
+    name = f"{plan.get('name', '?')} (plan {plan.get('plan_id', '?')})"
+    return [("Therapy plan", f"{name}{weeks}{label}; {plan.get('note', '')}")]
 
 
 def figure_rows(summary: dict[str, Any] | None) -> Rows:

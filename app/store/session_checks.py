@@ -28,15 +28,15 @@ def patient_threshold(patient: Patient) -> ThresholdBase:
         ) from exc
 
 
-def check_held_angles(data: SessionCreate, rom: RangeOfMotion) -> None:
-    """The held angles of fixed_ar (AR) and fixed_position (PE, SE) within the patient's range of motion."""
+def check_held_angles(data: SessionCreate, rom: RangeOfMotion, whose: str = "the patient's range of motion") -> None:
+    """The held angles of fixed_ar (AR) and fixed_position (PE, SE) within `rom` (`whose` it is, in words)."""
     held = {"fixed_ar": ("ar",), "fixed_position": ("pe", "se")}.get(data.mode, ())
     for angle in held:
         value = getattr(data, f"mode_{angle}_deg")
         allowed = getattr(rom, f"{angle}_deg")
         if value is not None and not allowed.low <= value <= allowed.high:
             raise InvalidInput(
-                f"mode_{angle}_deg: the held {angle.upper()} {value:g} deg is outside the patient's range of motion"
+                f"mode_{angle}_deg: the held {angle.upper()} {value:g} deg is outside {whose}"
                 f" ({allowed.low:g}..{allowed.high:g} deg); hold an angle within it, or widen the range first",
                 field=f"body.mode_{angle}_deg",
             )

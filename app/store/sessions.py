@@ -18,8 +18,10 @@ from app.core.errors import Conflict, InvalidInput, NotFound, plain_message
 from app.core.robots import FriRobot
 from app.models.patient import RangeOfMotion
 from app.models.sessions import ACTIVE, SessionCreate, SessionPublic
+from app.store import plans
 from app.store.maps import get_maps, latest_maps, stored_path
 from app.store.patients import control_profile, get_active_patient
+from app.store.plan_apply import apply_plan
 from app.store.session_checks import check_held_angles, check_reachable, patient_threshold
 from app.store.session_robot import session_backend
 from app.store.tables import SessionRecord, utc_now
@@ -69,14 +71,22 @@ def create_session(db: Session, data_dir: Path, maps_dir: Path, data: SessionCre
     Its log names the patient by id, or by name with `log_patient_name` (app.store.patients.control_profile)."""
     robot, backend = session_backend(data, fri_robot)
     patient = get_active_patient(db, data.patient_id)
+    rom = RangeOfMotion.model_validate(patient.range_of_motion)
+    plan: dict[str, Any] | None = None
+    if data.plan_id is not None:
+        plan_now = plans.to_public(plans.get_plan(db, data.plan_id))
+        from_plan = apply_plan(plan_now, data, rom, patient.surgery_date, utc_now().date())
+        data, rom, plan = from_plan.request, from_plan.range_of_motion or rom, from_plan.applied.model_dump(mode="json")
     maps = get_maps(db, patient.id, data.map_id) if data.map_id is not None else latest_maps(db, patient.id)
     if data.threshold is None and patient.threshold is None:
         raise InvalidInput(f"threshold: patient {patient.id} has none set; give one", field="body.threshold")
     threshold = data.threshold or patient_threshold(patient)
-    rom = RangeOfMotion.model_validate(patient.range_of_motion)
-    check_held_angles(data, rom)
+    check_held_angles(data, rom, "the patient's range of motion" + (" narrowed by the plan's" if plan else ""))
     check_reachable(data, patient)
-    request = data.model_dump(mode="json") | {"map_id": maps.id, "threshold": threshold.model_dump(mode="json")}
+    request = data.model_dump(mode="json") | {
+        "map_id": maps.id, "threshold": threshold.model_dump(mode="json"), "plan": plan,
+        "range_of_motion": rom.model_dump(mode="json"),
+    }  # fmt: skip
     row = SessionRecord(
         patient_id=patient.id, map_id=maps.id, robot=robot, status="created", reason="",
         request=request, config={}, unresponsive=False, created_by=by,

@@ -194,3 +194,29 @@ class SessionRecord(Base):
     created_at: Mapped[datetime] = mapped_column(UTCDateTime, default=utc_now)
     started_at: Mapped[datetime | None] = mapped_column(UTCDateTime)
     finished_at: Mapped[datetime | None] = mapped_column(UTCDateTime)
+
+
+class Plan(Base):
+    """A therapy plan: a session preset of one patient or of the clinic (patient_id NULL), with the phases of its
+    protocol by weeks after surgery (app.models.plans; JSON columns hold the API models' dumps)."""
+
+    __tablename__ = "plans"
+    __table_args__ = NO_ID_REUSE
+
+    id: Mapped[int] = mapped_column(Integer, primary_key=True)
+    name: Mapped[str] = mapped_column(String(200))
+    patient_id: Mapped[int | None] = mapped_column(ForeignKey("patients.id"), index=True)  # NULL: clinic-wide
+    mode: Mapped[str] = mapped_column(String(32))
+    mode_ar_deg: Mapped[float | None] = mapped_column(Float)
+    mode_pe_deg: Mapped[float | None] = mapped_column(Float)
+    mode_se_deg: Mapped[float | None] = mapped_column(Float)
+    stiffness: Mapped[dict[str, Any]] = mapped_column(JSON)  # N/m, Nm/rad
+    duration_s: Mapped[float] = mapped_column(Float)
+    threshold: Mapped[dict[str, Any] | None] = mapped_column(JSON)  # percent
+    range_of_motion: Mapped[dict[str, Any] | None] = mapped_column(JSON)  # degrees
+    phases: Mapped[list[dict[str, Any]]] = mapped_column(JSON)
+    notes: Mapped[str] = mapped_column(Text, default="")
+    created_by: Mapped[str] = mapped_column(String(64))
+    created_at: Mapped[datetime] = mapped_column(UTCDateTime, default=utc_now)
+    updated_by: Mapped[str] = mapped_column(String(64))
+    updated_at: Mapped[datetime] = mapped_column(UTCDateTime, default=utc_now)
