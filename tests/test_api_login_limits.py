@@ -90,3 +90,9 @@ def test_an_account_lockout_is_listed_and_lifted_by_a_clinician_and_audited(
     lifted = [e for e in events if e["event"] == "lockout lifted" and e["username"] == "locked1"]
     assert lifted and lifted[0]["by"] == "clinician"
     assert (own_server.data_dir / "audit.jsonl").stat().st_mode & 0o777 == 0o600
+    # and in the store's audit trail (GET /api/audit): the lockout by the server, the lift by the clinician
+    trail = [e for e in admin.get("/api/audit", params={"action": "login"}).json()
+             if (e["detail"] or {}).get("username") == "locked1"]  # fmt: skip
+    kinds = [(e["action"], e["who"]) for e in reversed(trail)]
+    assert kinds.count(("login.failed", "locked1")) == LIMITS.account_failures
+    assert ("login.locked", "server") in kinds and kinds[-1] == ("login.unlocked", "clinician")

@@ -7,8 +7,9 @@ from __future__ import annotations
 
 import csv
 import io
+import re
 from collections.abc import Iterator
-from datetime import datetime, timedelta
+from datetime import UTC, datetime, timedelta
 from pathlib import Path
 from typing import Any
 
@@ -154,3 +155,12 @@ def test_a_clinician_without_the_admin_right_sees_no_accounts_or_audit(
     page.login("plain-clin", "my very own phrase 3")
     p.wait_for_selector("#patient-title:text('Demo Patient')")
     assert page.external == [] and page.errors == [], page.errors
+
+
+def test_reports_show_times_in_the_clinics_zone(api: httpx.Client) -> None:
+    before = datetime.now(UTC) + OFFSET
+    html = api.get("/api/patients/1/report").text
+    signed = re.search(r"Signed by clinician \(clinician\) on (\d{4}-\d\d-\d\d \d\d:\d\d) (\S+)\.", html)
+    assert signed is not None, html[-2000:]
+    shown = datetime.strptime(signed.group(1), "%Y-%m-%d %H:%M").replace(tzinfo=UTC)
+    assert signed.group(2) == "IST" and abs(shown - before.replace(second=0, microsecond=0)) <= timedelta(minutes=2)

@@ -32,6 +32,8 @@ const ACTION_WORDS = {
   "user.password_change": "own password changed",
   login: "logged in",
   "login.failed": "failed login",
+  "login.locked": "account locked (failed logins)",
+  "login.unlocked": "lockout lifted",
 };
 
 function el(tag, text, attrs = {}) {

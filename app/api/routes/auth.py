@@ -3,8 +3,8 @@
 Each login passes the limits first (AppContext.logins, app/core/login_limits.py: 429 with Retry-After for a
 locked account or a blocked address, before any hashing), then argon2 in the password pool
 (app/core/password_pool.py), never in the shared thread pool. A clinician lists and lifts lockouts at
-/api/auth/lockouts; locking and lifting are in DATA/audit.jsonl (app/core/audit.py), every login and failed
-login in the audit trail (GET /api/audit)."""
+/api/auth/lockouts; every login, failed login, lockout and lifted lockout is in the audit trail (GET /api/audit;
+lockouts also in DATA/audit.jsonl, app/core/audit.py)."""
 
 from __future__ import annotations
 
@@ -22,7 +22,7 @@ from app.core.errors import NotAuthenticated, NotFound
 from app.core.security import create_token, password_stamp
 from app.models.users import LoginRequest, Token
 from app.store import audit_trail
-from app.store.audit_trail import Entry
+from app.store.audit_trail import SERVER, Entry
 from app.store.tables import User
 from app.store.users import authenticate
 
@@ -70,6 +70,11 @@ def _authenticate_recorded(db: Session, username: str, password: str, address: s
     return user
 
 
+def _record(db: Session, entry: Entry) -> None:
+    audit_trail.record(db, entry)
+    db.commit()
+
+
 @router.post(
     "/token",
     response_model=Token,
@@ -94,8 +99,12 @@ async def login(request: Request, context: ContextDep, db: DbDep) -> Token:
         raise
     if user is None:
         if limits.failed(creds.username, address):
+            failures = limits.limits.account_failures
             audit(context.settings.data_dir, "account locked", username=creds.username, address=address,
-                  failures=limits.limits.account_failures)  # fmt: skip
+                  failures=failures)  # fmt: skip
+            entry = Entry("login.locked", "user", None, detail={"username": creds.username, "address": address,
+                          "failures": failures}, actor=SERVER)  # fmt: skip
+            await context.password_pool.run(_record, db, entry)
         raise NotAuthenticated("wrong username or password")
     limits.succeeded(creds.username, address)
     stamp = password_stamp(user.password_hash)
@@ -125,8 +134,9 @@ def list_lockouts(_: ClinicianUser, context: ContextDep) -> list[LockoutPublic]:
 @router.delete(
     "/lockouts/{username}", status_code=status.HTTP_204_NO_CONTENT, responses={404: {"description": "not locked"}}
 )
-def lift_lockout(username: Username, user: ClinicianUser, context: ContextDep) -> None:
+def lift_lockout(username: Username, user: ClinicianUser, context: ContextDep, db: DbDep) -> None:
     """Lift an account's lockout now (in the audit trail, with who lifted it)."""
     if not context.logins.lift(username):
         raise NotFound(f"the account {username!r} is not locked", field="username")
     audit(context.settings.data_dir, "lockout lifted", username=username, by=user.username)
+    _record(db, Entry("login.unlocked", "user", None, detail={"username": username}))
