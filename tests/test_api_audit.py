@@ -174,3 +174,18 @@ def test_concurrent_threshold_changes_keep_the_chain_in_the_trail(
     assert broken == [], f"{len(broken)} of {len(changes) - 1} entries break the chain"
     history = api.get(f"/api/patients/{pid}/threshold/history").json()
     assert [e["new"] for e in changes] == [h["new"] for h in history]  # the trail and the history agree
+
+
+def test_therapy_plan_changes_are_in_the_trail(api: httpx.Client, patient: dict[str, Any]) -> None:
+    from test_api_plans import plan_body
+
+    body = plan_body(name="Audit plan", patient_id=patient["id"])
+    plan = api.post("/api/plans", json=body).json()
+    assert api.put(f"/api/plans/{plan['id']}", json={**body, "duration_s": 120.0}).status_code == 200
+    assert api.delete(f"/api/plans/{plan['id']}").status_code == 204
+    entries = [e for e in trail(api, action="plan") if e["target"] == {"type": "plan", "id": plan["id"]}]
+    assert [e["action"] for e in entries] == ["plan.create", "plan.update", "plan.delete"]
+    assert all(e["who"] == "clinician" and e["patient_id"] == patient["id"] for e in entries)
+    assert entries[0]["new"]["name"] == "Audit plan" and entries[0]["old"] is None
+    assert entries[1]["old"] == {"duration_s": 90.0} and entries[1]["new"] == {"duration_s": 120.0}
+    assert entries[2]["old"]["name"] == "Audit plan" and entries[2]["new"] is None

@@ -2,7 +2,7 @@
 
 Two ways in:
 - automatic: install(maker) puts a listener on the store's sessions that turns every flushed insert, update and
-  delete of an audited table (patients, threshold changes, strain maps, sessions, users, and any table given to
+  delete of an audited table (patients, threshold changes, strain maps, sessions, users, plans, any table given to
   `register`, e.g. with a `row_describer`) into entries, inserted by the flush itself on its own connection: an
   entry commits or rolls back with its change (no change without its entry, no entry without its change).
 - explicit: record(db, ...) adds an entry for what is not a row change (a login); it commits with the
@@ -23,7 +23,7 @@ from typing import Any, Literal
 from sqlalchemy import event, insert, inspect, select
 from sqlalchemy.orm import Session, sessionmaker
 
-from app.store.tables import AuditEntry, Patient, SessionRecord, StrainMapFile, ThresholdChange, User, utc_now
+from app.store.tables import AuditEntry, Patient, Plan, SessionRecord, StrainMapFile, ThresholdChange, User, utc_now
 
 Kind = Literal["insert", "update", "delete"]
 Changes = dict[str, tuple[Any, Any]]  # column -> (old, new), only columns whose value changed
@@ -293,3 +293,4 @@ register(ThresholdChange, _threshold)
 register(StrainMapFile, _maps)
 register(SessionRecord, _session)
 register(User, _user)
+register(Plan, row_describer("plan"))  # therapy plans: create, replace (the fields that changed), delete
