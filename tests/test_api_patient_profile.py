@@ -288,3 +288,16 @@ def test_the_setting_as_a_flag_and_its_help() -> None:
     assert Settings.from_env({}).log_patient_name is False
     assert Settings.from_env({"CUFFGUARD_LOG_PATIENT_NAME": "0"}).log_patient_name is False
     assert Settings.from_env({"CUFFGUARD_LOG_PATIENT_NAME": "1"}).log_patient_name is True
+
+
+def test_identifier_changes_are_in_the_audit_trail(api: httpx.Client) -> None:
+    made = create(api, record_number=unique("AUD-"), date_of_birth="1965-05-05")
+    changed = api.patch(f"/api/patients/{made['id']}", json={"surgery_date": "2026-08-08", "record_number": None})
+    assert changed.status_code == 200, changed.text
+    entries = api.get("/api/audit", params={"patient_id": made["id"], "action": "patient"}).json()
+    created = next(e for e in entries if e["action"] == "patient.create")
+    assert created["new"]["record_number"] == made["record_number"] and created["new"]["date_of_birth"] == "1965-05-05"
+    update = next(e for e in entries if e["action"] == "patient.update")
+    assert update["old"] == {"record_number": made["record_number"], "surgery_date": None}
+    assert update["new"] == {"record_number": None, "surgery_date": "2026-08-08"}
+    assert update["who"] == "clinician"

@@ -6,10 +6,11 @@ import { api, clinicZoneName, formatTime, logout, setClinicZone, token, withLogi
 import { accountsPanel, ownPasswordForm } from "/web/accounts.js";
 import { auditPanel } from "/web/audit.js";
 import { registrationPanel, registrationText } from "/web/registration.js";
+import { patientList } from "/web/patient_list.js";
+import { showPatientHome } from "/web/patient_home.js";
 import { plansPanel } from "/web/plans.js";
 
 let options = null; // GET /api/options: the names and bounds the server validates with (applyOptions)
-let patients = [];
 let selected = null; // the open patient's record
 
 const $ = (selector, root = document) => root.querySelector(selector);
@@ -89,14 +90,13 @@ function thresholdText(t) {
 }
 
 // ---- patients ------------------------------------------------------------------------------------------
+// the list with its search, sort and filters (web/patient_list.js)
+const patientsView = patientList($("#clinician"), {
+  openButton: (p) => named(button("Open", () => openPatient(p.id)), `patient ${p.id}, ${p.name}`),
+});
+
 async function refreshPatients() {
-  patients = await api("/api/patients");
-  $("#patients tbody").replaceChildren(
-    ...patients.map((p) =>
-      row([String(p.id), p.name, p.affected_side, thresholdText(p.threshold),
-        named(button("Open", () => openPatient(p.id)), `patient ${p.id}, ${p.name}`)]),
-    ),
-  );
+  await patientsView.refresh();
 }
 
 // The patient fields, once for both forms (new patient, edit): a field of the API's patient is added here only.
@@ -112,6 +112,11 @@ const PATIENT_FIELDS = [
   { name: "ar_deg", label: "AR range, °", kind: "range", angle: "ar" },
   { name: "pe_deg", label: "PE range, °", kind: "range", angle: "pe" },
   { name: "se_deg", label: "SE range, °", kind: "range", angle: "se" },
+  { name: "record_number", label: "Record number", kind: "text", maxlength: 40, optional: true, nullable: true },
+  { name: "date_of_birth", label: "Date of birth", kind: "date", optional: true },
+  { name: "surgery_date", label: "Surgery date", kind: "date", optional: true },
+  { name: "responsible_clinician_id", label: "Responsible clinician", kind: "clinician", optional: true },
+  { name: "diagnosis", label: "Diagnosis", kind: "text", maxlength: 300, optional: true, wide: true },
   { name: "notes", label: "Notes", kind: "text", maxlength: 10000, optional: true, wide: true },
 ];
 
@@ -127,9 +132,12 @@ function renderPatientFields(form, initial) {
     if (f.kind === "select") {
       input = el("select", null, { name: f.name });
       options[f.choices].forEach((c) => input.append(el("option", c)));
+    } else if (f.kind === "clinician") {
+      input = el("select", null, { name: f.name, "data-clinicians": "" }); // choices: GET /api/clinicians
     } else {
       input = el("input", null, { name: f.name });
       if (f.kind === "text") input.maxLength = f.maxlength;
+      if (f.kind === "date") input.type = "date";
       if (f.kind === "number") {
         Object.assign(input, { type: "number", step: String(f.step) });
         setBounds(input, options[f.bounds]);
@@ -154,6 +162,9 @@ function readPatientFields(data) {
   PATIENT_FIELDS.forEach((f) => {
     const value = data.get(f.name);
     if (f.kind === "number") body[f.name] = Number(value);
+    else if (f.kind === "date" || f.kind === "clinician" || f.nullable) {
+      body[f.name] = value ? (f.kind === "clinician" ? Number(value) : String(value).trim()) : null; // "": none
+    }
     else if (f.kind === "vector") body[f.name] = parseNumbers(value, f.count, f.error);
     else if (f.kind === "range") {
       const [low, high] = parseNumbers(value, 2, f.label);
@@ -167,7 +178,13 @@ function fillPatientFields(form, p) {
   PATIENT_FIELDS.forEach((f) => {
     if (f.kind === "vector") form[f.name].value = p[f.name].join(", ");
     else if (f.kind === "range") form[f.name].value = `${p.range_of_motion[f.name].low}, ${p.range_of_motion[f.name].high}`;
-    else form[f.name].value = p[f.name];
+    else if (f.kind === "clinician") {
+      const id = p[f.name] === null ? "" : String(p[f.name]);
+      if (id && ![...form[f.name].options].some((o) => o.value === id)) {
+        form[f.name].append(new Option(`${p.responsible_clinician} (no longer active)`, id)); // kept as it is
+      }
+      form[f.name].value = id;
+    } else form[f.name].value = p[f.name] ?? "";
   });
 }
 
@@ -301,6 +318,12 @@ async function openPatient(id) {
   $("#patient-details").textContent =
     `${p.affected_side} shoulder; upper arm ${p.upper_arm_length_m} m; ${p.body_mass_kg} kg; shoulder at ` +
     `[${p.p_base_shoulder_m.join(", ")}] m in the robot frame. ${p.notes || ""}`;
+  $("#patient-identity").textContent = [
+    p.record_number && `record number ${p.record_number}`, p.date_of_birth && `born ${p.date_of_birth}`,
+    p.diagnosis, p.surgery_date && `surgery ${p.surgery_date}`,
+    p.responsible_clinician && `responsible clinician ${p.responsible_clinician}`,
+  ].filter(Boolean).join("; ");
+  showArchived(p);
   const form = $("#threshold-form");
   form.overall_percent.value = p.threshold ? p.threshold.overall_percent : "";
   options.tendons.forEach((t) => (form[t].value = (p.threshold && p.threshold.per_tendon_percent[t]) || ""));
@@ -311,6 +334,27 @@ async function openPatient(id) {
   await showProgress().catch((e) => ($("#progress-text").textContent = `No progress chart: ${e.message}`));
   $("#patient").scrollIntoView({ behavior: "instant", block: "start" });
 }
+
+/** An archived patient's page: read-only (its forms' buttons off), Restore instead of Archive. */
+function showArchived(p) {
+  $("#archived-note").hidden = !p.archived;
+  $("#archive-patient").hidden = p.archived;
+  $("#restore-patient").hidden = !p.archived;
+  document.querySelectorAll("#patient form button[type=submit]").forEach((b) => (b.disabled = p.archived));
+}
+
+$("#archive-patient").onclick = () =>
+  run($("#archive-patient"), async () => {
+    if (!confirmed(`Archive ${selected.name} (patient ${selected.id})? The record becomes read-only and no session ` +
+      "can start; nothing is deleted, and it can be restored.")) return;
+    await api(`/api/patients/${selected.id}/archive`, { method: "POST" });
+    await openPatient(selected.id);
+  });
+$("#restore-patient").onclick = () =>
+  run($("#restore-patient"), async () => {
+    await api(`/api/patients/${selected.id}/restore`, { method: "POST" });
+    await openPatient(selected.id);
+  });
 
 async function refreshHistory() {
   if (!selected) return;
@@ -671,15 +715,16 @@ async function start() {
     // a patient account reads only its own record and sessions: no dashboard, a pointer to its screen
     $("#clinician").hidden = true;
     $("#for-patients").hidden = false;
-    const own = await api("/api/patients");
-    $("#patient-greeting").textContent = own.length ? `Hello, ${own[0].name}` : "Hello";
+    await showPatientHome($("#for-patients")); // the list of its own sessions (web/patient_home.js)
     return;
   }
   options = await api("/api/options");
   applyOptions();
   if (me.is_admin) await showAdminPanels(me);
+  await patientsView.loadClinicians([...document.querySelectorAll("select[data-clinicians]")]);
   await refreshPatients();
-  const wanted = Number(new URLSearchParams(location.search).get("patient")) || (patients[0] && patients[0].id);
+  const first = patientsView.patients[0];
+  const wanted = Number(new URLSearchParams(location.search).get("patient")) || (first && first.id);
   if (wanted) await openPatient(wanted);
   setInterval(() => refreshSessions().catch((e) => ($("#error").textContent = e.message)), 3000);
 }
