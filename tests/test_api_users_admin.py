@@ -9,6 +9,7 @@ from typing import Any
 
 import httpx
 import pytest
+import viser
 from api_server import ServerProcess, login
 from test_api_sessions import DEMO, live_url, receive, token_of, wait_status
 from websockets.exceptions import ConnectionClosed, InvalidStatus
@@ -17,6 +18,7 @@ from websockets.sync.client import connect
 pytest_plugins = ("conftest_api",)
 
 PASSWORD = "a long enough pass phrase"
+VIEWER_PROTOCOL = [f"viser-v{viser.__version__}"]  # what viser's client asks for
 
 
 def make(api: httpx.Client, name: str, role: str = "clinician", **more: Any) -> dict[str, Any]:
@@ -120,3 +122,31 @@ def test_what_admins_may_and_may_not_do(api: httpx.Client, server: ServerProcess
     with login(server.url, "second-admin", PASSWORD) as c:
         assert c.patch(f"/api/users/{svc['id']}", json={"active": False}).status_code == 403
         assert c.get("/api/users").status_code == 200  # a clinician still lists the accounts
+
+
+def test_a_deactivated_accounts_3d_view_socket_is_closed(api: httpx.Client, server: ServerProcess) -> None:
+    make(api, "view-clin")
+    sid = api.post("/api/sessions", json={**DEMO, "realtime": False, "duration_s": 600.0}).json()["id"]
+    assert api.post(f"/api/sessions/{sid}/start").status_code == 200
+    try:
+        deadline = time.monotonic() + 120
+        while api.get("/api/viewer").json()["session_id"] != sid:  # the view shows it once its telemetry comes
+            assert time.monotonic() < deadline
+            time.sleep(0.2)
+        with login(server.url, "view-clin", PASSWORD) as clin:
+            page = f"{server.url}/api/sessions/{sid}/viewer/"
+            cookie = httpx.get(f"{page}?token={token_of(clin)}").headers["set-cookie"].split(";")[0]
+            socket_url = page.replace("http://", "ws://").rstrip("/")
+            with connect(socket_url, additional_headers={"Cookie": cookie}, subprotocols=VIEWER_PROTOCOL,
+                         open_timeout=10) as ws:  # fmt: skip
+                assert isinstance(ws.recv(timeout=20), bytes)  # viser's scene, relayed
+                assert api.patch(f"/api/users/{clin.get('/api/users/me').json()['id']}",
+                                 json={"active": False}).status_code == 200  # fmt: skip
+                with pytest.raises(ConnectionClosed) as closed:
+                    deadline = time.monotonic() + 30
+                    while time.monotonic() < deadline:
+                        ws.recv(timeout=30)
+                assert closed.value.rcvd is not None and closed.value.rcvd.code == 1008
+    finally:
+        api.post(f"/api/sessions/{sid}/stop")
+    wait_status(api, sid, ("finished", "failed", "safe_state"), timeout_s=120)

@@ -33,6 +33,7 @@ from app.core.errors import Conflict, NotFound, ServiceError
 router = APIRouter(prefix="/api/sessions", tags=["viewer"])
 COOKIE = "cuffguard_viewer"
 UPSTREAM = "127.0.0.1"
+RECHECK_S = 1.0  # an open viewer WebSocket checks its token this often, in s
 # what is passed on from viser's HTTP answers (its page and files)
 PASSED_HEADERS = ("content-type", "content-length", "content-encoding", "cache-control", "last-modified", "etag")
 
@@ -110,8 +111,9 @@ async def viewer_page(
 @router.websocket("/{session_id}/viewer")
 @router.websocket("/{session_id}/viewer/")
 async def viewer_socket(websocket: WebSocket, session_id: int) -> None:
-    """viser's WebSocket, relayed both ways once authorized (as the page); closed (1008) when refused or when
-    the view starts to show another session."""
+    """viser's WebSocket, relayed both ways once authorized (as the page); closed (1008) when refused, when
+    the view starts to show another session, or once the token fails (checked again every second: the account
+    deactivated, its password changed)."""
     context: AppContext = websocket.app.state.context
     viewer = getattr(websocket.app.state, "viewer", None)
     token, _ = _token(websocket.headers, websocket.query_params, websocket.cookies)
@@ -151,7 +153,20 @@ async def viewer_socket(websocket: WebSocket, session_id: int) -> None:
             data = message.get("bytes")
             await upstream.send(data if data is not None else message.get("text", ""))
 
-    tasks = [asyncio.create_task(to_browser()), asyncio.create_task(to_viewer())]
+    async def token_still_valid() -> None:  # a deactivated account (or a changed password) is cut off
+        while True:
+            await asyncio.sleep(RECHECK_S)
+            try:
+                await run_in_threadpool(_authorize, context, viewer, token, session_id)
+            except ServiceError as exc:
+                await websocket.close(code=1008, reason=exc.message[:120])
+                return
+
+    tasks = [
+        asyncio.create_task(to_browser()),
+        asyncio.create_task(to_viewer()),
+        asyncio.create_task(token_still_valid()),
+    ]
     try:
         await asyncio.wait(tasks, return_when=asyncio.FIRST_COMPLETED)
     except ConnectionClosed:
