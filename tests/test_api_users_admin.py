@@ -108,6 +108,8 @@ def test_what_admins_may_and_may_not_do(api: httpx.Client, server: ServerProcess
     assert me["is_admin"] is True  # the first start's account
     assert api.patch(f"/api/users/{me['id']}", json={"active": False}).status_code == 409
     assert api.patch(f"/api/users/{me['id']}", json={"is_admin": False}).status_code == 409
+    assert api.patch(f"/api/users/{me['id']}", json={"password": "my own new phrase 5"}).status_code == 409
+    assert api.get("/api/users/me").status_code == 200  # nothing changed: still logged in
     other = make(api, "second-admin")
     assert api.patch(f"/api/users/{other['id']}", json={"is_admin": True}).json()["is_admin"] is True
     with login(server.url, "second-admin", PASSWORD) as c:  # a second admin manages accounts too

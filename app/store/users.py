@@ -51,10 +51,14 @@ def get_user(db: Session, user_id: int) -> User:
 
 def update_user(db: Session, user: User, data: UserUpdate, by: User) -> User:
     """An admin's change (deactivate, reactivate, the admin right, a password reset); Conflict for a change that
-    would leave no active admin (an admin cannot deactivate or demote themselves). A reset password must be
-    changed at the next login; tokens issued before stop working (the password's stamp changed)."""
+    would leave no active admin (an admin cannot deactivate or demote themselves) and for a reset of one's own
+    password (that needs the current one: PUT /api/users/me/password). A reset password must be changed at the
+    next login; tokens issued before stop working (the password's stamp changed)."""
     if user.id == by.id and (data.active is False or data.is_admin is False):
         raise Conflict("you cannot deactivate your own account or take your own admin right", field="user_id")
+    if user.id == by.id and data.password is not None:
+        raise Conflict("change your own password with your current one, at PUT /api/users/me/password",
+                       field="user_id")  # fmt: skip
     if data.is_admin and user.role != "clinician":
         raise InvalidInput("is_admin: only a clinician account may have the admin right", field="body.is_admin")
     if data.password is not None:

@@ -93,5 +93,5 @@ def update_user(user_id: UserId, data: UserUpdate, admin: AdminUser, db: DbDep) 
     deactivates it (its tokens fail at once, REST and WebSocket; it cannot log in), `{"active": true}`
     reactivates it, `is_admin` gives or takes the admin right (clinician accounts), `password` resets the
     password to a temporary one that the account must change at its next login (its tokens fail at once). You
-    cannot deactivate your own account or take your own admin right (409)."""
+    cannot deactivate your own account, take your own admin right or reset your own password (409)."""
     return users.to_public(users.update_user(db, users.get_user(db, user_id), data, admin))
