@@ -8,7 +8,8 @@ stiffness value, `duration_s`, `threshold`. The range of motion is never wider t
 takes, per angle, the overlap of the patient's range and the plan's (a 422 on plan_id if they do not overlap).
 
 The week that picks the phase: the request's `week_after_surgery`, else the whole weeks since the profile's
-surgery date (today in UTC), else the first phase, and the session's `plan.note` says which.
+surgery date to `today` (the caller's: the clinic's calendar day), else the first phase, and the session's
+`plan.note` says which.
 """
 
 from __future__ import annotations

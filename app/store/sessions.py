@@ -9,6 +9,7 @@ from __future__ import annotations
 
 from pathlib import Path
 from typing import Any
+from zoneinfo import ZoneInfo
 
 from pydantic import ValidationError
 from sqlalchemy import delete, select
@@ -66,16 +67,19 @@ def _config(data: SessionCreate, profile: dict[str, Any], maps: Path, threshold:
 
 
 def create_session(db: Session, data_dir: Path, maps_dir: Path, data: SessionCreate, by: str,
-                   fri_robot: FriRobot | None = None, log_patient_name: bool = False) -> SessionRecord:  # fmt: skip
+                   fri_robot: FriRobot | None = None, log_patient_name: bool = False,
+                   clinic_zone: str = "UTC") -> SessionRecord:  # fmt: skip
     """A new session (validated into its SessionConfig); on `fri`, the server's robot over FRI (None: refused).
-    Its log names the patient by id, or by name with `log_patient_name` (app.store.patients.control_profile)."""
+    Its log names the patient by id, or by name with `log_patient_name` (app.store.patients.control_profile).
+    From a plan (data.plan_id), the week after surgery counts to today in `clinic_zone` (an IANA name)."""
     robot, backend = session_backend(data, fri_robot)
     patient = get_active_patient(db, data.patient_id)
     rom = RangeOfMotion.model_validate(patient.range_of_motion)
     plan: dict[str, Any] | None = None
     if data.plan_id is not None:
         plan_now = plans.to_public(plans.get_plan(db, data.plan_id))
-        from_plan = apply_plan(plan_now, data, rom, patient.surgery_date, utc_now().date())
+        today = utc_now().astimezone(ZoneInfo(clinic_zone)).date()  # the clinic's calendar day
+        from_plan = apply_plan(plan_now, data, rom, patient.surgery_date, today)
         data, rom, plan = from_plan.request, from_plan.range_of_motion or rom, from_plan.applied.model_dump(mode="json")
     maps = get_maps(db, patient.id, data.map_id) if data.map_id is not None else latest_maps(db, patient.id)
     if data.threshold is None and patient.threshold is None:

@@ -35,7 +35,9 @@ def create_session(data: SessionCreate, user: SessionOperator, context: ContextD
     only (`fri`: 422, not available yet)."""
     s = context.settings
     return sessions.to_public(
-        sessions.create_session(db, s.data_dir, s.maps_dir, data, user.username, s.fri_robot, s.log_patient_name)
+        sessions.create_session(
+            db, s.data_dir, s.maps_dir, data, user.username, s.fri_robot, s.log_patient_name, s.timezone
+        )
     )
 
 
