@@ -1,6 +1,7 @@
-"""The null-space law (controller.control.null_space): its torque does no work in task space, its posture
-converges in simulation while the task-space wrench stays the arm's weight, its limit spring pushes a joint
-away from its limit, its singularity term raises the manipulability, and every result is finite and bounded."""
+"""The null-space law (controller.control.null_space): its torque does no work in task space, its friction term
+cancels exactly the friction's reaction to the self-motion (and the passive arm stays put with it, not without),
+its posture converges in simulation while the task-space wrench stays the arm's weight, its limit spring pushes a
+joint away from its limit, its singularity term raises the manipulability, and every result is finite and bounded."""
 
 from __future__ import annotations
 
@@ -14,6 +15,8 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from pydantic import ValidationError
 
+import controller.backends.mujoco_backend as mujoco_backend
+from controller.backends.scenarios import get_scenario
 from controller.control.config import PatientPlacement, SessionConfig
 from controller.control.null_space import (
     ALIGNING_JOINTS,
@@ -23,13 +26,14 @@ from controller.control.null_space import (
     NullSpaceError,
     alignment_torque,
     dynamically_consistent_projection,
+    friction_reaction_torque,
     joint_limit_torque,
     log_manipulability_gradient,
 )
 from controller.control.session import build_controller, make_backend
 from controller.errors import ControllerError
 from controller.maps import StrainMapSet
-from controller.robot.description import Q_LOWER, Q_UPPER
+from controller.robot.description import JOINT_DAMPING, JOINT_FRICTION, Q_LOWER, Q_UPPER
 from controller.robot.model import RobotModel
 
 REPO = Path(__file__).resolve().parents[1]
@@ -68,7 +72,8 @@ def mobility(q: np.ndarray) -> float:
 @settings(max_examples=200)
 @given(joint_positions, joint_speeds, joint_positions)
 def test_the_null_space_torque_does_no_work_in_task_space(q: np.ndarray, dq: np.ndarray, posture: np.ndarray) -> None:
-    """J M^-1 tau_ns = 0 (to rounding) wherever the projector is undamped; finite and capped everywhere."""
+    """J M^-1 tau_ns = 0 (to rounding) wherever the projector is undamped, and so its task-space power
+    F_ns . (J dq) at any speed; finite and capped everywhere."""
     ns = NullSpaceController(ROBOT, NullSpaceConfig(start_ramp_s=0.0, posture_deg=tuple(np.degrees(posture))))
     tau = ns(q, dq, ROBOT.arm_jacobian(q)).tau
     assert np.isfinite(tau).all() and np.abs(tau).max() <= DEFAULT.torque_max_nm * (1 + 1e-12)
@@ -76,6 +81,41 @@ def test_the_null_space_torque_does_no_work_in_task_space(q: np.ndarray, dq: np.
         scale = np.abs(ROBOT.arm_jacobian(q)).max() * np.abs(ROBOT.mass_inverse(q)).max() * max(1.0, np.abs(tau).max())
         assert np.abs(task_acceleration(q, tau)).max() <= 1e-10 * scale
         assert np.abs(task_wrench(q, tau)).max() <= 1e-8 * max(1.0, np.abs(tau).max())
+        power_w = task_wrench(q, tau) @ (ROBOT.arm_jacobian(q) @ dq)  # W: what the patient's arm would receive
+        assert abs(power_w) <= 1e-8 * max(1.0, np.abs(tau).max()) * np.abs(ROBOT.arm_jacobian(q) @ dq).sum()
+
+
+def joint_friction(dq: np.ndarray, c: NullSpaceConfig = DEFAULT) -> np.ndarray:
+    """(7,) Nm: the friction model's torque against a joint motion dq (it acts as -joint_friction(dq))."""
+    return c.friction_viscous_nm_s_rad * dq + c.friction_coulomb_nm * np.tanh(dq / c.friction_speed_rad_s)
+
+
+@settings(max_examples=200)
+@given(joint_positions, joint_speeds, st.floats(-1.0, 1.0))
+def test_the_friction_term_cancels_the_task_acceleration_of_the_self_motions_friction(
+    q: np.ndarray, dq: np.ndarray, elbow: float
+) -> None:
+    """tau_friction - tau_f(dq_n) gives the arm frame no acceleration (the self-motion's friction, compensated, no
+    longer pushes the patient), dq_n is a self-motion (J dq_n = 0), a pure task motion (dq = J-bar xdot, no
+    self-motion) gets none, and the default model is the stand-in's friction."""
+    assert (DEFAULT.friction_viscous_nm_s_rad, DEFAULT.friction_coulomb_nm) == (JOINT_DAMPING, JOINT_FRICTION)
+    J, Minv = ROBOT.arm_jacobian(q), ROBOT.mass_inverse(q)
+    if mobility(q) < DEFAULT.mobility_min:
+        return  # damped there (bounded: the cap, tested through the controller below)
+    n = np.linalg.svd(J)[2][-1]  # the self-motion direction (unit)
+    dq = dq + elbow * n
+    tau, dq_n = friction_reaction_torque(dq, J, Minv, DEFAULT)
+    assert np.abs(J @ dq_n).max() <= 1e-9 * (1 + np.abs(dq).max())
+    residual = task_acceleration(q, tau - joint_friction(dq_n))
+    scale = np.abs(J).max() * np.abs(Minv).max() * (1 + np.abs(tau).max())
+    assert np.abs(residual).max() <= 1e-9 * scale
+    Lam = np.linalg.inv(J @ Minv @ J.T)
+    task_only = Minv @ J.T @ Lam @ (J @ dq)  # the dynamically consistent task part of dq
+    assert np.abs(friction_reaction_torque(task_only, J, Minv, DEFAULT)[0]).max() <= 1e-9 * (1 + np.abs(dq).max())
+    none = NullSpaceConfig(friction_viscous_nm_s_rad=0.0, friction_coulomb_nm=0.0)
+    assert not friction_reaction_torque(dq, J, Minv, none)[0].any()
+    r = NullSpaceController(ROBOT, NullSpaceConfig(friction_viscous_nm_s_rad=20.0))(q, 10 * dq, J)  # capped
+    assert np.abs(r.tau_friction).max() <= DEFAULT.friction_torque_max_nm * (1 + 1e-12)
 
 
 @settings(max_examples=100)
@@ -281,10 +321,9 @@ def test_the_null_space_parameters_reach_the_control_law(tmp_path: Path) -> None
 def test_the_posture_converges_in_simulation_and_the_task_wrench_stays_the_arms_weight(tmp_path: Path) -> None:
     """The passive patient's arm in the brace (MuJoCo stand-in), the posture set 20 deg along the self-motion from
     the start: the null-space error n^T (q_p - q) falls below 5 % within 3 s; on every tick after the guard's
-    start ramp the command's task-space wrench is the arm's weight (to rounding); and the brace's force on the
-    arm, which the simulator measures, stays within 1 N of that weight (36 N) while the elbow turns (measured
-    0.6 N: the robot's own velocity-product forces as it moves, J-dot dq and C dq, which the law leaves as they
-    were; the passive arm, weightless and undamped but for 0.3 Nm s/rad, drifts with them: docs/control.md)."""
+    start ramp the command's task-space wrench, but for the friction term's, is the arm's weight (to rounding);
+    and the brace's force on the arm, which the simulator measures, stays within 1 N of that weight (36 N) while
+    the elbow turns."""
     cfg = _config(tmp_path)
     backend = make_backend(cfg)
     q0 = np.array(backend.q0)  # type: ignore[attr-defined]
@@ -318,11 +357,45 @@ def test_the_posture_converges_in_simulation_and_the_task_wrench_stays_the_arms_
         backend.step()
         assert k < 50 or not (r.safety.unsafe or r.saturated or r.rate_limited)
         if k >= 150 and k % 10 == 0:  # after the start (the guard ramps the weight in over 0.1 s), every 20 ms
-            weight = np.concatenate((r.F_g, r.M_g))
-            assert np.allclose(task_wrench(state.q, r.tau_cmd), weight, atol=1e-9)
+            weight = np.concatenate((r.F_g, r.M_g))  # and the friction term's wrench, which removes a force
+            assert np.allclose(task_wrench(state.q, r.tau_cmd - r.tau_friction), weight, atol=1e-9)
             coupling = backend.truth()["coupling_force_N"]  # type: ignore[attr-defined]
             assert np.linalg.norm(coupling - r.F_g) < 1.0, (k, coupling, r.F_g)
             errors.append((k, error(state.q)))
             moved = max(moved, float(np.abs(state.q - q0).max()))
     assert max(e for k, e in errors if k >= 1500) < 0.05 * e0
     assert moved > math.radians(10.0)  # the joints did move: the self-motion, not a frozen arm
+
+
+def _passive_drift_m(tmp_path: Path, null_space: dict[str, object]) -> float:
+    """The largest drift (m) of the arm frame over 0.5..1.5 s, the passive, weightless patient arm in the brace
+    (the robot carries its weight, nothing else holds it but the joints' friction) from the start pose of
+    tests/test_safety_behaviour.py's passive hold, [-60, 95, 60] deg: joint 5 at 158 deg (12 deg from its
+    limit) and joint 2 at 9.5 deg, so the limit and alignment springs turn the elbow from the start."""
+    scenario = get_scenario("passive")._replace(start_deg=np.array([-60.0, 95.0, 60.0]))
+    cfg = _config(tmp_path, null_space=null_space, threshold=2.4)
+    with pytest.MonkeyPatch.context() as mp:
+        mp.setattr(mujoco_backend, "get_scenario", lambda name, seed=0: scenario)
+        backend = make_backend(cfg)
+    law = build_controller(cfg, StrainMapSet.load(DEMO / "strainmaps.npz"), ROBOT)
+    positions, moved = [], 0.0
+    for k in range(750):
+        state = backend.read_state()
+        r = law.tick(state.q, state.dq)
+        backend.send_command(r.tau_cmd)
+        backend.step()
+        if k >= 250:
+            positions.append(ROBOT.arm_pose(state.q)[1])
+            moved = max(moved, float(np.abs(state.q - backend.q0).max()))  # type: ignore[attr-defined]
+    assert moved > math.radians(2.0)  # the elbow did turn
+    p = np.array(positions)
+    return float(np.linalg.norm(p - p[0], axis=1).max())
+
+
+def test_with_the_friction_term_the_self_motion_leaves_the_passive_arm_where_it_is(tmp_path: Path) -> None:
+    """The bound is tests/test_safety_behaviour.py's for the same start (a tenth of the uncompensated sag,
+    2.5 mm): with the law on it holds (measured 0.07 mm), without the friction term it does not (12 mm: the
+    friction's reaction to the turning elbow pushes an arm nothing else holds); the law off: 1.0 mm."""
+    on = _passive_drift_m(tmp_path / "on", {"enabled": True})
+    no_friction = {"enabled": True, "friction_viscous_nm_s_rad": 0.0, "friction_coulomb_nm": 0.0}
+    assert on < 0.0025 < _passive_drift_m(tmp_path / "nf", no_friction), on

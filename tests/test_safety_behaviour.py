@@ -53,6 +53,7 @@ from controller.control.config import PatientPlacement, SessionConfig
 from controller.control.law import SafetyController
 from controller.control.log_precision import DECIMALS
 from controller.control.log_reader import read_log
+from controller.control.null_space import NullSpaceConfig, friction_reaction_torque
 from controller.control.session import build_controller, make_backend, run_session
 from controller.control.telemetry import TelemetryPublisher
 from controller.errors import KinematicsError
@@ -403,8 +404,11 @@ def test_the_safe_state_carries_the_arms_weight_and_does_not_let_it_sag(held_pas
 
 def test_while_safe_the_command_is_exactly_the_arms_weight(held_passive: tuple[Any, Any]) -> None:
     """Running, at a safe pose: zero impedance wrench, and the command's wrench at the arm frame is exactly the
-    arm's weight (F_g the de Leva weight): tau = J^T (F_g, M_g) + tau_ns, where the null-space torque tau_ns does
-    no work in task space (controller.control.null_space), so Lambda J M^-1 tau = (F_g, M_g)."""
+    arm's weight (F_g the de Leva weight) and, when the null-space law is on by default (NullSpaceConfig), its friction
+    term: tau = J^T (F_g, M_g) + tau_ns + tau_friction, where the null-space torque tau_ns does no work in task
+    space and tau_friction = J^T W_f cancels the joints' friction's reaction to the self-motion
+    (controller.control.null_space; recomputed here from the logged q, dq), so Lambda J M^-1 tau = (F_g, M_g) + W_f;
+    and the arm stays put."""
     _, log = held_passive
     n = len(log.messages["/wrench"])
     force = log.field("/wrench", "force")
@@ -418,11 +422,22 @@ def test_while_safe_the_command_is_exactly_the_arms_weight(held_passive: tuple[A
     # half a step of F_g, M_g; a missing or wrong weight is off by up to the whole 36 N
     tau_step = 0.5 * 10.0 ** -DECIMALS["/joint_state"]["tau_cmd"]
     wrench_step = 0.5 * 10.0 ** -min(DECIMALS["/wrench"]["gravity_force"], DECIMALS["/wrench"]["gravity_torque"])
-    for x, t, f, m in zip(q[settled], tau[settled], F_g[settled], M_g[settled], strict=True):
+    dq_step = 0.5 * 10.0 ** -DECIMALS["/joint_state"]["dq"]
+    dq = log.field("/joint_state", "dq")[:n]
+    ns = NullSpaceConfig()
+    # |d tau_f / d dq_n|: the logged dq's rounding through the friction term (none when the law is off)
+    slope = ns.friction_viscous_nm_s_rad + ns.friction_coulomb_nm / ns.friction_speed_rad_s if ns.enabled else 0.0
+    friction_n = []
+    for x, v, t, f, m in zip(q[settled], dq[settled], tau[settled], F_g[settled], M_g[settled], strict=True):
         J, Minv = ROBOT.arm_jacobian(x), ROBOT.mass_inverse(x)
         to_wrench = np.linalg.solve(J @ Minv @ J.T, J @ Minv)  # (6, 7): Lambda J M^-1
+        W_f = to_wrench @ friction_reaction_torque(v, J, Minv, ns)[0] if ns.enabled else np.zeros(6)
+        N = np.eye(7) - Minv @ J.T @ to_wrench  # dq -> dq_n
         bound = np.abs(to_wrench).sum(axis=1) * tau_step + wrench_step + 1e-9
-        assert (np.abs(to_wrench @ t - np.concatenate((f, m))) <= bound).all()
+        bound += np.abs(to_wrench) @ (slope * (np.abs(N) @ np.full(7, dq_step)))
+        assert (np.abs(to_wrench @ t - np.concatenate((f, m)) - W_f) <= bound).all()
+        friction_n.append(float(np.linalg.norm(W_f[:3])))
+    assert max(friction_n) < 2.0  # N, measured 1.0: the friction term is small beside the weight (36 N)
     p = arm_positions(q[settled])
     assert np.linalg.norm(p - p[0], axis=1).max() < 0.1 * uncompensated_sag_m(q[250])  # the arm stays put
 

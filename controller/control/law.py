@@ -9,9 +9,10 @@ Every tick (thesis II.B-C):
         (finite difference relative to the arm's, low-passed over twist_filter_s, 20 ms)
     F_imp = K (x_r - x_a) + D (xdot_r - xdot_a), K high when unsafe on either adjacent map (ramped between
         the profiles over stiffness_ramp_s, 0.1 s, so a zone entry or exit does not step the torque), saturated
-    tau = J^T (F_imp + F_g) + tau_ns, F_g the arm's gravity compensation, tau_ns the null-space torque
-        (controller.control.null_space: posture, damping, joint limits and singularities, dynamically
-        consistent, so it does no work in task space)
+    tau = J^T (F_imp + F_g) + tau_ns + tau_friction, F_g the arm's gravity compensation, tau_ns the
+        null-space torque (controller.control.null_space: posture, damping, joint limits and singularities,
+        dynamically consistent, so it does no work in task space), tau_friction the cancellation of the joints'
+        friction's reaction to the self-motion (a task-space torque: without it the turning elbow pushes the arm)
     tau -> CommandGuard (finite, saturated, rate-limited, within rated torques)
 The command is on top of the robot's own gravity and dynamics compensation (KUKA FRI torque mode; the MuJoCo
 backend does the same).
@@ -72,7 +73,8 @@ class TickResult(NamedTuple):
     M_g: np.ndarray  # (3,) Nm
     saturated: bool  # the wrench or the joint command was saturated
     rate_limited: bool
-    tau_null: np.ndarray  # (7,) Nm null-space torque in tau_cmd (before the guard), zeros without one
+    tau_null: np.ndarray  # (7,) Nm null-space torque tau_ns in tau_cmd (before the guard), zeros without one
+    tau_friction: np.ndarray  # (7,) Nm the null-space law's tau_friction in tau_cmd (before the guard), or zeros
 
 
 class SafetyController:
@@ -218,8 +220,12 @@ class SafetyController:
         else:
             F_g, M_g = np.zeros(3), np.zeros(3)
         F = np.concatenate((wrench.F_base + F_g, wrench.M_base + M_g))
-        tau_null = self.null_space(q, dq, J).tau if self.null_space is not None else np.zeros(7)
-        command = self.guard(J.T @ F + tau_null)
+        if self.null_space is not None:
+            ns = self.null_space(q, dq, J)
+            tau_null, tau_friction = ns.tau, ns.tau_friction
+        else:
+            tau_null, tau_friction = np.zeros(7), np.zeros(7)
+        command = self.guard(J.T @ F + tau_null + tau_friction)
         return TickResult(
             tau_cmd=command.tau,
             alpha=alpha,
@@ -236,4 +242,5 @@ class SafetyController:
             saturated=wrench.saturated or command.saturated,
             rate_limited=command.rate_limited,
             tau_null=tau_null,
+            tau_friction=tau_friction,
         )

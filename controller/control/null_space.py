@@ -27,13 +27,21 @@ its rated speed with joint 5 at its limit in the `explore` scenario). Every tick
   when mu_min < eps and 0 otherwise, so the projector is exact away from singularities and bounded at them;
 - tau_ns is scaled as a whole (direction kept, so still no work in task space) to at most torque_max_nm on any
   joint; the command guard's limits then apply to the sum of task and null-space torques as before;
+- tau_friction = J^T Lambda J M^-1 tau_f(dq_n), tau_f(v) = b v + f tanh(v / v_0) per joint, dq_n = N dq =
+  dq - M^-1 J^T Lambda J dq the self-motion part of dq: the task-space torque that cancels the arm frame's
+  acceleration by the joints' friction as the elbow turns (-J M^-1 tau_f). Without it the self-motion unsticks
+  the joints, and the friction's reaction, not the velocity products (J-dot dq, C dq: compensating them changed
+  nothing, measured), pushed the stand-in's passive arm by 12 mm in 1 s. b, f: the robot's joint friction as the
+  control law sees it (default: the stand-in's, controller.robot.description.JOINT_DAMPING and JOINT_FRICTION);
+  capped at friction_torque_max_nm on any joint. Unlike tau_ns it does act in task space, by design: it removes
+  a force the self-motion would put on the patient;
 - after reset() (a session's start) tau_ns is zero for START_DELAY_S, while the guard's rate limit ramps the arm's
   weight in, and then ramps in over start_ramp_s: the guard clips joints one by one, which would turn a
-  null-space torque arriving at once into a push on the arm.
+  null-space torque arriving at once into a push on the arm. tau_friction acts from the first tick: it is as
+  continuous as dq, and delayed it would leave the self-motion of the ramp uncompensated (2.7 mm of drift).
 
-Off by default (NullSpaceConfig.enabled): as the elbow turns, the robot's own velocity-product forces (J-dot dq,
-C dq), which this law leaves uncompensated, push the patient's arm (0.6 N measured in the stand-in; its passive,
-weightless arm drifts with them): docs/control.md, "The arm's null space".
+Off by default (NullSpaceConfig.enabled) until `explore` has been re-measured over 10 seeds with tau_friction;
+docs/control.md, "The arm's null space", has the measurements and what remains.
 
 A non-finite value raises NullSpaceError (a ControllerError: the control process enters its safe state).
 """
@@ -47,7 +55,7 @@ import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, model_validator
 
 from controller.errors import ControllerError
-from controller.robot.description import N_JOINTS, Q_LOWER, Q_UPPER
+from controller.robot.description import JOINT_DAMPING, JOINT_FRICTION, N_JOINTS, Q_LOWER, Q_UPPER
 
 Finite = Annotated[float, Field(allow_inf_nan=False)]
 JointVector = tuple[Finite, Finite, Finite, Finite, Finite, Finite, Finite]
@@ -62,8 +70,8 @@ class NullSpaceConfig(BaseModel):
 
     model_config = ConfigDict(extra="forbid", frozen=True)
 
-    # off by default: with it, the robot's own velocity-product forces as the elbow turns (0.6 N) make the
-    # stand-in's passive, weightless arm drift (docs/control.md, 'The arm's null space'); on: the law below
+    # off: no null-space torque at all (the law as before issue 11); on: the law above. Off by default until the
+    # 10-seed explore re-measure with tau_friction is done (docs/control.md, 'The arm's null space')
     enabled: bool = False
     posture_deg: JointVector | None = None  # (7,) deg within the joint limits; None: the session's start
     stiffness_nm_rad: Annotated[float, Field(ge=0, le=100)] = 3.0  # posture
@@ -78,6 +86,11 @@ class NullSpaceConfig(BaseModel):
     damping_max: Annotated[float, Field(gt=0, le=10)] = 0.002  # lambda_max, same units as the eigenvalues
     torque_max_nm: Annotated[float, Field(gt=0, le=40)] = 5.0  # largest null-space torque on any joint
     start_ramp_s: Annotated[float, Field(ge=0, le=10)] = 1.0  # after START_DELAY_S, from zero to full
+    # the joints' friction whose reaction to the self-motion is cancelled (tau_friction; 0 and 0: none)
+    friction_viscous_nm_s_rad: Annotated[float, Field(ge=0, le=20)] = JOINT_DAMPING  # b
+    friction_coulomb_nm: Annotated[float, Field(ge=0, le=20)] = JOINT_FRICTION  # f
+    friction_speed_rad_s: Annotated[float, Field(gt=0, le=1)] = 0.01  # v_0: tanh(v / v_0) for sign(v)
+    friction_torque_max_nm: Annotated[float, Field(gt=0, le=10)] = 2.0  # largest tau_friction on any joint
 
     @model_validator(mode="after")
     def _posture_within_limits(self) -> NullSpaceConfig:
@@ -103,13 +116,16 @@ class JointDynamics(Protocol):
 
 
 class NullSpaceTorque(NamedTuple):
-    """One tick: tau (7,) Nm, the projected and capped null-space torque; manipulability w = sqrt(det(J J^T));
-    limit_distance_rad: the smallest distance of any joint to its position limit; scaled: capped this tick."""
+    """One tick: tau (7,) Nm, the projected and capped null-space torque (no work in task space);
+    tau_friction (7,) Nm, the cancellation of the friction's reaction to the self-motion (module docstring);
+    manipulability w = sqrt(det(J J^T)); limit_distance_rad: the smallest distance of any joint to its position
+    limit; scaled: tau capped this tick. The law commands tau + tau_friction."""
 
     tau: np.ndarray
     manipulability: float
     limit_distance_rad: float
     scaled: bool
+    tau_friction: np.ndarray
 
 
 _ROLL_1, _ROLL_2 = [1, 2, 0], [2, 0, 1]
@@ -161,18 +177,37 @@ def alignment_torque(q: np.ndarray, margin: float, k: float) -> np.ndarray:
     return tau
 
 
+def task_inertia(JMinv: np.ndarray, J: np.ndarray, mobility_min: float, damping_max: float) -> np.ndarray:
+    """(6, 6) Lambda, the damped inverse of J M^-1 J^T (module docstring) from JMinv = J M^-1 (6, n) and J (6, n):
+    the exact inverse while every eigenvalue of J M^-1 J^T is >= mobility_min."""
+    mu, U = np.linalg.eigh(JMinv @ J.T)  # ascending
+    mu_min = float(mu[0])
+    lam2 = damping_max**2 * (1.0 - (mu_min / mobility_min) ** 2) if mu_min < mobility_min else 0.0
+    inv_mu = mu / (mu * mu + lam2) if lam2 > 0.0 else 1.0 / mu
+    return (U * inv_mu) @ U.T
+
+
 def dynamically_consistent_projection(
     tau0: np.ndarray, J: np.ndarray, Minv: np.ndarray, mobility_min: float, damping_max: float
 ) -> np.ndarray:
     """N^T tau0 = tau0 - J^T Lambda J M^-1 tau0 (n,), Lambda the damped inverse of J M^-1 J^T (module
     docstring). Exact (J M^-1 N^T tau0 = 0 to rounding) while every eigenvalue of J M^-1 J^T is >= mobility_min."""
     JMinv = J @ Minv  # (6, n)
-    mu, U = np.linalg.eigh(JMinv @ J.T)  # ascending
-    mu_min = float(mu[0])
-    lam2 = damping_max**2 * (1.0 - (mu_min / mobility_min) ** 2) if mu_min < mobility_min else 0.0
-    inv_mu = mu / (mu * mu + lam2) if lam2 > 0.0 else 1.0 / mu
-    x = U.T @ (JMinv @ tau0)
-    return tau0 - J.T @ (U @ (inv_mu * x))
+    return tau0 - J.T @ (task_inertia(JMinv, J, mobility_min, damping_max) @ (JMinv @ tau0))
+
+
+def friction_reaction_torque(
+    dq: np.ndarray, J: np.ndarray, Minv: np.ndarray, config: NullSpaceConfig
+) -> tuple[np.ndarray, np.ndarray]:
+    """(tau_friction (n,) Nm, dq_n (n,) rad/s): J^T Lambda J M^-1 tau_f(dq_n), the torque whose task-space
+    acceleration cancels that of the joints' friction -tau_f(dq_n) against the self-motion dq_n = N dq
+    (module docstring), and dq_n. Not capped (the controller caps it)."""
+    c = config
+    JMinv = J @ Minv  # (6, n)
+    Lam = task_inertia(JMinv, J, c.mobility_min, c.damping_max)
+    dq_n = dq - JMinv.T @ (Lam @ (J @ dq))  # M^-1 J^T Lambda J dq, Minv symmetric
+    tau_f = c.friction_viscous_nm_s_rad * dq_n + c.friction_coulomb_nm * np.tanh(dq_n / c.friction_speed_rad_s)
+    return J.T @ (Lam @ (JMinv @ tau_f)), dq_n
 
 
 class NullSpaceController:
@@ -216,9 +251,12 @@ class NullSpaceController:
             w, grad_ln_w = log_manipulability_gradient(J)
             tau0 += c.manipulability_gain_nm * math.log(c.manipulability_min / max(w, 1e-12)) * grad_ln_w
         tau = dynamically_consistent_projection(tau0, J, self.dynamics.mass_inverse(q), c.mobility_min, c.damping_max)
-        peak = float(np.abs(tau).max())
-        if not math.isfinite(peak):
+        tau_friction, _ = friction_reaction_torque(dq, J, self.dynamics.mass_inverse(q), c)
+        peak, peak_friction = float(np.abs(tau).max()), float(np.abs(tau_friction).max())
+        if not (math.isfinite(peak) and math.isfinite(peak_friction)):
             raise NullSpaceError(f"null-space torque not finite at q = {q.tolist()} rad")
+        if peak_friction > c.friction_torque_max_nm:
+            tau_friction *= c.friction_torque_max_nm / peak_friction
         ramp = self._elapsed_s - START_DELAY_S
         gain = (1.0 if ramp >= c.start_ramp_s else max(ramp, 0.0) / c.start_ramp_s) if c.start_ramp_s > 0 else 1.0
         self._elapsed_s += self.dt
@@ -228,4 +266,4 @@ class NullSpaceController:
         if gain < 1.0:
             tau *= gain
         distance = float(min((q - Q_LOWER).min(), (Q_UPPER - q).min()))
-        return NullSpaceTorque(tau, w, distance, scaled)
+        return NullSpaceTorque(tau, w, distance, scaled, tau_friction)
