@@ -5,10 +5,8 @@ applies it, in the live telemetry), editing and a delete that asks first, and th
 from __future__ import annotations
 
 import json
-import os
 import re
 from collections.abc import Iterator
-from pathlib import Path
 from typing import Any
 
 import httpx
@@ -19,7 +17,10 @@ from browser import Page, chromium  # noqa: F401  (a fixture)
 from test_api_sessions import live_url, token_of, wait_status
 from websockets.sync.client import connect
 
+from app.core.paths import REPO_ROOT
+
 pytest_plugins = ("conftest_api",)
+SHOTS = REPO_ROOT / "artifacts" / "screenshots"
 ENDED = ("finished", "failed", "safe_state")
 
 
@@ -170,6 +171,6 @@ def test_the_plans_panel_is_accessible_and_readable(
     page.page.locator("#plan-week").fill("7")
     row = page.page.locator(f"#plans-table tr[data-plan='{made.json()['id']}']")
     assert "Week 7, weeks 6\u201311 (active): 2.6 %" in row.inner_text()  # the phase that applies, first
-    if os.environ.get("CUFFGUARD_SCREENSHOTS"):  # a folder to look at them in
-        page.page.locator("#plans").screenshot(path=str(Path(os.environ["CUFFGUARD_SCREENSHOTS"]) / "plans.png"))
+    SHOTS.mkdir(parents=True, exist_ok=True)  # with the other screenshots CI keeps (README, tests/test_web_screenshots)
+    page.page.locator("#plans").screenshot(path=str(SHOTS / "plans.png"))
     assert page.external == [] and page.errors == []
