@@ -45,7 +45,7 @@ def _measure(page: Any, seconds: float) -> dict[str, float]:
     )
     wall = time.monotonic() - t0
     draw, latency, interval = np.array(after["d"]), np.array(after["l"]), np.array(after["i"])
-    if page.evaluate("window.cuffguardView.ended"):
+    if page.evaluate("window.cuffguardView.ended || window.cuffguardView.state === 'holding'"):  # the safe state
         raise SessionEnded(page.locator("#banner").inner_text())
     if not len(draw) or not len(latency):
         state = page.evaluate("({...window.cuffguardView, drawMs: null, latencyMs: null})")
@@ -64,9 +64,13 @@ def _measure(page: Any, seconds: float) -> dict[str, float]:
     }
 
 
+def _median(rs: list[dict[str, float]]) -> dict[str, float]:
+    return {k: float(np.median([r[k] for r in rs])) for k in rs[0]}
+
+
 def _line(label: str, r: dict[str, float]) -> str:
     return (
-        f"  {label:36s} {r['fps']:5.1f} frames/s ({r['messages_s']:.0f} messages/s); draw median "
+        f"  {label:52s} {r['fps']:5.1f} frames/s ({r['messages_s']:.0f} messages/s); draw median "
         f"{r['draw_median_ms']:.2f} ms, p95 {r['draw_p95_ms']:.2f} ms; frame interval p95 {r['frame_p95_ms']:.1f} ms,"
         f" max {r['frame_max_ms']:.0f} ms; traces' redraw median {r['traces_redraw_median_ms']:.2f} ms;"
         " control process -> screen median "
@@ -100,6 +104,7 @@ def bench_web(seconds: float = 10.0, runs: int = 3) -> None:
                 for _ in range(3):  # a real-time session that a stall ends in the safe state: another try
                     try:
                         results[label] = _condition(api, browser, url, runs, seconds, with_3d, account)
+                        print(_line(f"{label} (median of runs)", _median(results[label])), flush=True)
                         break
                     except SessionEnded as exc:
                         print(f"  ({label}: the session ended early, {exc}; again)")
@@ -110,14 +115,8 @@ def bench_web(seconds: float = 10.0, runs: int = 3) -> None:
             proc.terminate()
             proc.wait(timeout=20)
 
-    def median(rs: list[dict[str, float]]) -> dict[str, float]:
-        return {k: float(np.median([r[k] for r in rs])) for k in rs[0]}
-
-    print("  (medians of runs)")
-    for label, _, _ in conditions:
-        print(_line(label, median(results[label])))
-    a, c = median(results[conditions[0][0]]), median(results[conditions[1][0]])
-    b = median(results[conditions[2][0]])
+    a, c = _median(results[conditions[0][0]]), _median(results[conditions[1][0]])
+    b = _median(results[conditions[2][0]])
     print(f"  frames/s the patient's / the clinician's with traces: {a['fps'] / max(c['fps'], 1e-9):.2f}x")
     print(f"  frames/s the clinician's 2D alone / with the 3D view: {c['fps'] / max(b['fps'], 1e-9):.2f}x")
 
