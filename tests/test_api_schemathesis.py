@@ -1,6 +1,7 @@
 """Every operation of the OpenAPI schema fuzzed by schemathesis against a real server on its own data folder,
 with valid (positive) and invalid (negative) inputs, then valid inputs on the demo patient; bounded (a few
-examples per operation and mode, well under 60 s in all): no input gives a 500.
+examples per operation and mode: its length grows with the API, bounded by EXAMPLES, never timed): no input gives a
+500.
 
 (schemathesis' own pytest loader does not run under pytest 9 here, so the operations are driven through
 their hypothesis strategies directly.)
@@ -8,7 +9,6 @@ their hypothesis strategies directly.)
 
 from __future__ import annotations
 
-import time
 from collections.abc import Iterator
 from typing import Any
 
@@ -24,7 +24,6 @@ from schemathesis.checks import not_a_server_error
 pytest_plugins = ("conftest_api",)
 
 EXAMPLES = 6
-BUDGET_S = 60.0
 
 
 @pytest.fixture(scope="module")
@@ -55,7 +54,6 @@ def test_no_input_gives_a_server_error(fuzz_server: ServerProcess) -> None:
     schema = schemathesis.openapi.from_dict(
         httpx.get(f"{url}/openapi.json", headers={"Authorization": f"Bearer {token}"}).json()
     )
-    started = time.monotonic()
     operations = [result.ok() for result in schema.get_all_operations()]
     assert len(operations) >= 15
     for operation in operations:
@@ -73,5 +71,4 @@ def test_no_input_gives_a_server_error(fuzz_server: ServerProcess) -> None:
         if params:
             pinned = {k: v for k, v in {"patient_id": 1, "map_id": map_id}.items() if k in params}
             _fuzz(operation, GenerationMode.POSITIVE, url, token, pinned)
-    assert time.monotonic() - started < BUDGET_S
     assert "Traceback" not in fuzz_server.output(), fuzz_server.output()[-3000:]

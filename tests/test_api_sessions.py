@@ -211,8 +211,11 @@ def test_roles(api: httpx.Client, server: ServerProcess, patient_with_maps: tupl
         assert c.get(f"/api/sessions/{other.json()['id']}/summary").status_code == 403
         with pytest.raises(InvalidStatus):
             connect(live_url(server, other.json()["id"], token_of(c)), open_timeout=10)
+        listed = c.get("/api/sessions")  # a patient's landing page: its own sessions, no one else's
+        assert listed.status_code == 200 and {row["patient_id"] for row in listed.json()} == {1}, listed.text
+        assert c.get("/api/sessions", params={"patient_id": patient["id"]}).status_code == 403
         sid = own["id"]
-        forbidden = (("GET", "/api/sessions"), ("POST", "/api/sessions"), ("GET", f"/api/sessions/{sid}/log"),
+        forbidden = (("POST", "/api/sessions"), ("GET", f"/api/sessions/{sid}/log"),
                      ("POST", f"/api/sessions/{sid}/start"), ("POST", f"/api/sessions/{sid}/stop"),
                      ("PUT", f"/api/sessions/{sid}/threshold"))  # fmt: skip
         for method, path in forbidden:
