@@ -143,8 +143,9 @@ export async function startTraces(panel, view) {
     dirty = false;
     const t0 = performance.now();
     const x = bins.t.map((t) => t + BIN_S - latest.t); // seconds before the newest message (0: now)
-    strainChart.setData([x, ...bins.strain, ...thresholdLines(bins)]);
-    torqueChart.setData([x, bins.torque]);
+    // batch: drawn now (not in a later microtask), so the time below is the whole redraw's
+    strainChart.batch(() => strainChart.setData([x, ...bins.strain, ...thresholdLines(bins)]));
+    torqueChart.batch(() => torqueChart.setData([x, bins.torque]));
     updateKey(panel, bins, tendons);
     traceStats.points = bins.t.length;
     traceStats.torqueMax = bins.torque.reduce((a, b) => peak(a, b), null) || 0;
