@@ -6,8 +6,9 @@ Runs one simulated session at 500 Hz (faster than real time), keeps every frame 
 writes them again in memory through controller.control.log_writer.LogWriter, `--runs` times per case, timing each
 frame with the process's CPU clock (the machine is shared: wall time would count the others' work). Cases:
 - keeping up: the writer is never behind (the log as it is written when the machine is not overloaded);
-- behind: every tick lags the newest frame by more than SCENE_MAX_LAG_S, so the 3D scene is dropped (what the
-  writer costs while it catches up);
+- behind: every tick lags the newest frame by more than SCENE_MAX_LAG_S, so the scene's 30 Hz drawings (/tf,
+  /scene/arm, the strain sphere) are dropped and only the arm poses are written (what the writer costs while it
+  catches up);
 - no scene: the project's JSON topics only (the log before issue 14's scene).
 Prints, per case, the median over runs of: CPU per tick (mean over the session's ticks), the median tick, its 99th
 percentile, and the writer's start (schemas, attachments, the scene's robot model: cheap here, where this process
@@ -94,7 +95,7 @@ def main(argv: list[str] | None = None) -> int:
         print(f"{case:12s} {mean:8.0f} {median:10.0f} {p99:8.0f} {start / 1e3:9.1f}")
     up, behind = medians["keeping up"][0], medians["behind"][0]
     print(
-        f"\nbehind, the writer drops the scene: {behind:.0f} us a tick against {up:.0f} keeping up "
+        f"\nbehind, the writer drops the scene's drawings: {behind:.0f} us a tick against {up:.0f} keeping up "
         f"({up / behind:.2f}x faster to catch up)"
     )
     return 0

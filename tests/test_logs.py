@@ -91,7 +91,8 @@ def test_every_frame_chains_to_the_root_and_the_arm_frame_is_the_logged_pose(new
 
     frames = decoded(new_log, "/tf")
     poses = dict(decoded(new_log, "/arm/actual"))
-    assert len(frames) >= 4.0 * 30 - 2  # 30 Hz
+    # 30 Hz; a session faster than real time can outrun its writer, which then drops frames and says how many
+    assert len(frames) + _dropped_in(open_log(new_log)) >= 4.0 * 30 - 2 and len(frames) >= 30
     for t_ns, message in frames:
         by_child = {tf.child_frame_id: tf for tf in message.transforms}
         assert len(by_child) == len(message.transforms), "a frame with two parents"
@@ -303,7 +304,7 @@ def test_a_fault_in_the_scene_stops_the_scene_only(tmp_path: Path) -> None:
         def prepare(self) -> None:
             pass
 
-        def messages(self, t_ns: int, packed: list) -> Any:
+        def messages(self, t_ns: int, packed: list, draw: bool) -> Any:
             raise ValueError("a bad ellipse")
 
     class Status:
@@ -356,40 +357,53 @@ def _packed_tick(k: int) -> list:
             maps, 1]  # fmt: skip
 
 
-def _skipped_in(log: Any) -> int:
+def _dropped_in(log: Any) -> int:
     reasons = [m["reason"] for _, m in log.dicts("/events") if m["kind"] == "warning"]
-    return sum(int(r.split("skipped ")[1].split(" ticks")[0]) for r in reasons if "3D scene skipped" in r)
+    return sum(int(r.split("dropped ")[1].split(" frames")[0]) for r in reasons if "3D scene dropped" in r)
+
+
+def _frames_due(ticks_ns: list[int]) -> int:
+    """How many SCENE_HZ frames a writer that keeps up draws for these tick times (log_scene's schedule)."""
+    from controller.control.log_scene import SCENE_HZ
+
+    period, next_ns, n = round(1e9 / SCENE_HZ), None, 0
+    for t in ticks_ns:
+        if next_ns is None or t >= next_ns:
+            next_ns, n = t + period, n + 1
+    return n
 
 
 def test_a_writer_behind_the_loop_drops_the_scene_first_counts_it_and_keeps_every_state_tick(tmp_path: Path) -> None:
     """The loop hands its writer 4 s of ticks at once (far faster than the writer draws them): the writer is behind,
-    so it drops the 3D scene of the ticks it is late on (log_writer.SCENE_MAX_LAG_S) and says how many in /events;
-    every state topic still has every tick, and the scene is back once it has caught up (the last tick has it)."""
+    so it drops the 3D scene's 30 Hz frames on the ticks it is late on (log_writer.SCENE_MAX_LAG_S) and says how
+    many in /events; every state topic and the arm poses still have every tick, and the drawings are back once it
+    has caught up (the last tick drawn is within the bound of the end)."""
+    from controller.control.log_writer import SCENE_MAX_LAG_S
     from controller.control.session_log import SessionLog
 
     builder, scene = _demo_writer_parts()
     path = tmp_path / "behind.mcap"
-    n = 2000
+    n, dt_ns = 2000, 2_000_000
     with SessionLog(path, {"profile": "test"}, start_ns=0, builder=builder, scene=scene) as log:
         for k in range(n):
             log.write_tick(k * 0.002, _packed_tick(k))
         assert log.healthy, log.failure
     read = open_log(path)
     assert read.complete
-    for topic in ("/joint_state", "/shoulder/angles", "/strain", "/safety", "/wrench", "/shoulder/torques"):
+    for topic in ("/joint_state", "/shoulder/angles", "/strain", "/safety", "/wrench", "/shoulder/torques",
+                  "/arm/actual", "/arm/reference"):  # fmt: skip
         assert read.topics[topic].messages == n, topic
-    skipped = _skipped_in(read)
-    drawn = read.topics["/arm/actual"].messages
-    assert skipped > n // 4, skipped  # the writer was behind for most of the burst and dropped those scenes
-    assert drawn + skipped == n and read.topics["/arm/reference"].messages == drawn
+    dropped, due = _dropped_in(read), _frames_due([k * dt_ns for k in range(n)])
+    assert dropped > due // 4, (dropped, due)  # the writer was behind for most of the burst and dropped those
+    assert read.topics["/tf"].messages + dropped == due and read.topics["/scene/arm"].messages + dropped == due
     assert read.topics["/scene/robot"].messages == 1 and read.topics["/scene/strain_sphere"].messages >= 1
-    last_t = read.table("/arm/actual")["t_s"][-1]
-    assert last_t == pytest.approx(read.table("/joint_state")["t_s"][-1]), last_t  # caught up: the scene is back
+    t_tf, t_end = read.table("/tf")["t_s"][-1], read.table("/joint_state")["t_s"][-1]
+    assert t_end - t_tf <= SCENE_MAX_LAG_S + 1 / 30, (t_tf, t_end)  # caught up: the drawings are back
 
 
 def test_the_scene_is_dropped_exactly_where_the_writer_lags_more_than_its_bound(tmp_path: Path) -> None:
-    """The rule itself, in the writer: a tick more than SCENE_MAX_LAG_S older than the newest frame read gets no
-    scene; one within it does; the count is said before the flush (so a kill keeps it with the chunk it is in)."""
+    """The rule itself, in the writer: on a tick more than SCENE_MAX_LAG_S older than the newest frame read, a scene
+    frame due is dropped (counted before the flush, so a kill keeps the count with its chunk); within it, drawn."""
     import io as _io
 
     from controller.control.log_writer import SCENE_MAX_LAG_S, LogWriter
@@ -404,6 +418,7 @@ def test_the_scene_is_dropped_exactly_where_the_writer_lags_more_than_its_bound(
     writer = LogWriter(f, status, builder, scene, 0.25, 0)
     writer.start({"start_ns": "0"}, {}, 0)
     dt_ns, batch = 2_000_000, 100  # 500 Hz; each batch read at once: its newest frame is 0.198 s after its first
+    lag_ns = int(SCENE_MAX_LAG_S * 1e9)
     for first in range(0, 300, batch):
         writer.newest_ns = (first + batch - 1) * dt_ns
         for k in range(first, first + batch):
@@ -412,7 +427,14 @@ def test_the_scene_is_dropped_exactly_where_the_writer_lags_more_than_its_bound(
     path = tmp_path / "rule.mcap"
     path.write_bytes(f.getvalue())
     log = open_log(path)
-    within = int(SCENE_MAX_LAG_S * 1e9) // dt_ns + 1  # ticks per batch within the bound (its last 26 at 500 Hz)
-    assert log.topics["/strain"].messages == 300
-    assert log.topics["/arm/actual"].messages == 3 * within
-    assert _skipped_in(log) == 3 * (batch - within) == writer.scene_skipped
+    assert log.topics["/strain"].messages == log.topics["/arm/actual"].messages == 300
+    # the schedule of a writer that keeps up, split by the rule: due frames on late ticks dropped, the others drawn
+    period, next_ns, drawn, dropped = round(1e9 / 30.0), None, 0, 0
+    for k in range(300):
+        t = k * dt_ns
+        if next_ns is None or t >= next_ns:
+            next_ns = t + period
+            late = ((k // batch) * batch + batch - 1) * dt_ns - t > lag_ns
+            dropped, drawn = dropped + late, drawn + (not late)
+    assert dropped > 0 and drawn > 0
+    assert log.topics["/tf"].messages == drawn and _dropped_in(log) == dropped == writer.scene_frames_dropped

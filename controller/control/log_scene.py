@@ -2,9 +2,10 @@
 protobuf definitions; the channel schemas are their FileDescriptorSets, `mcap-protobuf-support`'s).
 
 Topics (frame ids: "base" is the robot base frame and the root of every chain):
-- /tf (foxglove.FrameTransforms, SCENE_HZ): the whole tree in every message: base -> base_link -> link_1 ...
-  link_7 -> flange -> brace and flange -> arm (the thesis EE frame at the elbow, carried by the brace), base ->
-  shoulder (the patient's shoulder frame), base -> arm_reference (the guiding reference of the arm frame).
+- /tf (foxglove.FrameTransforms, SCENE_HZ; a frame due while the log writer is behind is dropped): the whole
+  tree in every message: base -> base_link -> link_1 ... link_7 -> flange -> brace and flange -> arm (the thesis EE
+  frame at the elbow, carried by the brace), base -> shoulder (the patient's shoulder frame), base -> arm_reference
+  (the guiding reference of the arm frame).
 - /arm/actual, /arm/reference (foxglove.PoseInFrame, in "base", every tick): the arm frame's pose and its reference.
 - /scene/arm (foxglove.SceneUpdate, SCENE_HZ): the upper arm, shoulder to elbow (white when safe, orange in a
   zone), and the reference elbow (a small sphere).
@@ -69,7 +70,12 @@ SPHERE_STEP_M = 2.0**-10  # 1 mm: the strain sphere's points (a drawing of the m
 
 
 def _f32(values: Any, step: float = POSITION_STEP_M) -> list[float]:
-    """Values rounded to a power-of-two step: exact in binary, so most of each double's bits are zero and compress."""
+    """Values rounded to a power-of-two step: exact in binary, so most of each double's bits are zero and compress.
+    A pose's few numbers in plain Python (a tenth of numpy's cost on 3 values; both round half to even)."""
+    if isinstance(values, np.ndarray) and values.ndim == 1 and values.size <= 4:
+        values = values.tolist()
+    if isinstance(values, list | tuple) and len(values) <= 4:
+        return [round(float(v) / step) * step for v in values]
     return (np.round(np.asarray(values, dtype=float) / step) * step).ravel().tolist()
 
 
@@ -150,6 +156,8 @@ class SceneBuilder:
         self._data: Any = None  # the robot's Pinocchio data (made in the writer process)
         self._period_ns = round(1e9 / SCENE_HZ)
         self._next_ns: int | None = None
+        self._robot_drawn = False
+        self.frames_dropped = 0  # SCENE_HZ frames not drawn: the log writer was behind (messages' draw)
         self._sphere_next_ns = 0  # the sphere is drawn again from then on
 
     def set_zones(self, zones: Mapping[str, Any], version: int) -> None:
@@ -179,21 +187,28 @@ class SceneBuilder:
             self._robot = RobotModel()
         return self._robot
 
-    def messages(self, t_ns: int, packed: list) -> Iterator[tuple[str, Message]]:
-        """The scene's messages due at log time t_ns (ns) for a tick packed by records.pack_tick."""
+    def messages(self, t_ns: int, packed: list, draw: bool = True) -> Iterator[tuple[str, Message]]:
+        """The scene's messages due at log time t_ns (ns) for a tick packed by records.pack_tick.
+
+        draw False (the log writer is behind the loop): only the tick's arm poses; a SCENE_HZ frame due now
+        (/tf, /scene/arm) is dropped and counted in `frames_dropped`; the robot and a strain sphere due wait for
+        the next frame drawn."""
         q, R_act, p_act, R_ref, p_ref, unsafe, maps = (packed[i] for i in (0, 7, 8, 9, 10, 16, 18))
         q_act, q_ref = _quat_xyzw(R_act), _quat_xyzw(R_ref)
         for topic, p, quat in (("/arm/actual", p_act, q_act), ("/arm/reference", p_ref, q_ref)):  # every tick
             pose = PoseInFrame(frame_id=ROOT_FRAME, pose=_pose(p, quat))
             pose.timestamp.FromNanoseconds(t_ns)
             yield topic, pose
-        first = self._next_ns is None
-        if not first and t_ns < self._next_ns:  # type: ignore[operator]
+        if self._next_ns is not None and t_ns < self._next_ns:
             return
         self._next_ns = t_ns + self._period_ns
+        if not draw:
+            self.frames_dropped += 1
+            return
         yield "/tf", self._frames(t_ns, q, p_ref, q_ref)
         yield "/scene/arm", self._arm(t_ns, p_act, p_ref, bool(unsafe))
-        if first:
+        if not self._robot_drawn:
+            self._robot_drawn = True
             yield "/scene/robot", self._robot_scene(t_ns)
         nearest = max(maps, key=lambda m: m[2])[0]  # [index, ar, weight, pe, se, unsafe]: the heavier map
         if self._drawn != (nearest, self._zones_version) and t_ns >= self._sphere_next_ns:

@@ -6,10 +6,11 @@ as protobuf in Foxglove's well-known schemas. zstd chunks, flushed to the OS eve
 A fault in the scene (a drawing) stops only the scene's topics, with a warning event saying why; the session goes on.
 
 A writer behind the loop keeps the log's promise (a kill of the whole process group loses at most the last flush
-interval) by dropping the scene first: a tick more than `SCENE_MAX_LAG_S` of log time older than the newest frame
-the writer has read gets no scene messages (the scene is half the writer's work); the project's own topics (state,
-commands, events) are always written, every tick. The ticks whose scene was dropped are counted in the log: one
-warning event on /events per flush interval that dropped any ("the log's 3D scene skipped N ticks ...").
+interval) by dropping the scene's drawings first: on a tick more than `SCENE_MAX_LAG_S` of log time older than the
+newest frame the writer has read, a 30 Hz scene frame due (/tf, /scene/arm) is dropped and the strain sphere
+waits (log_scene.SceneBuilder.messages' draw). The project's own topics (state, commands, events) and the tick's
+arm poses are always written, every tick. The dropped frames are counted in the log: one warning event on
+/events per flush interval that dropped any ("the log's 3D scene dropped N frames ...").
 
 A full disk ends the session in the safe state, never silently (issue 12):
 - Before each flush the writer checks the free space of the log's file system. Below `reserve_bytes` (room for
@@ -92,8 +93,8 @@ class LogWriter:
         self.threshold: list[float] = []  # per tendon, percent: of the zones in force (on /strain)
         self.newest_ns: int | None = None  # log time of the newest frame read (writer_main sets it per batch)
         self.max_lag_ns = int(SCENE_MAX_LAG_S * 1e9)
-        self.scene_skipped = 0  # ticks whose scene was dropped because the writer was behind
-        self._skipped_said = 0  # of those, already counted in a warning event
+        self.scene_frames_dropped = 0  # scene frames (SCENE_HZ) dropped because the writer was behind
+        self._dropped_said = 0  # of those, already counted in a warning event
 
     def start(self, metadata: Mapping[str, str], attachments: Mapping[str, tuple[str, bytes]], start_ns: int) -> None:
         self.mcap.start(profile="", library="cuffguard")
@@ -155,11 +156,8 @@ class LogWriter:
                     if topic == "/strain" and self.threshold:
                         message = {**message, "threshold": self.threshold}
                     self.mcap.add_message(channel, t_ns, self.encode(self.round(topic, message)), t_ns)
-            if self.scene is not None:
-                if self.newest_ns is not None and self.newest_ns - t_ns > self.max_lag_ns:
-                    self.scene_skipped += 1  # behind: the state first, the drawing later (class docstring)
-                else:
-                    self._scene(t_ns, body)
+            if self.scene is not None:  # behind: the state first, the drawings later (module docstring)
+                self._scene(t_ns, body, draw=self.newest_ns is None or self.newest_ns - t_ns <= self.max_lag_ns)
         elif kind == "w":
             self.mcap.add_message(self.channels[name], t_ns, self.encode(self.round(name, body)), t_ns)
         elif kind == "a":
@@ -175,32 +173,35 @@ class LogWriter:
         if self.last_flush is None:
             self.last_flush = t_ns
         elif t_ns - self.last_flush >= self.flush_ns:
-            self._say_skipped(t_ns)
+            self._say_dropped(t_ns)
             self.flush()
             self.last_flush = t_ns
 
-    def _say_skipped(self, t_ns: int) -> None:
+    def _say_dropped(self, t_ns: int) -> None:
         """The ticks whose scene was dropped since the last such event, as a warning event (before the flush)."""
-        n = self.scene_skipped - self._skipped_said
+        n = self.scene_frames_dropped - self._dropped_said
         if n <= 0:
             return
-        self._skipped_said = self.scene_skipped
+        self._dropped_said = self.scene_frames_dropped
         event = {
             "kind": "warning",
             "state": "",
-            "reason": f"the log's 3D scene skipped {n} ticks: its writer was behind the loop",
-            "detail": f"scene dropped where the writer lagged its newest frame by more than {SCENE_MAX_LAG_S:g} s; "
-            f"{self.scene_skipped} ticks so far; the session's own topics are complete",
+            "reason": f"the log's 3D scene dropped {n} frames: its writer was behind the loop",
+            "detail": f"/tf and /scene/arm frames not drawn where the writer lagged its newest frame by more than "
+            f"{SCENE_MAX_LAG_S:g} s; {self.scene_frames_dropped} so far; the session's own topics and the arm "
+            "poses are complete",
         }
         self.mcap.add_message(self.channels["/events"], t_ns, self.encode(event), t_ns)
 
-    def _scene(self, t_ns: int, packed: list) -> None:
-        assert self.scene is not None
+    def _scene(self, t_ns: int, packed: list, draw: bool) -> None:
+        scene = self.scene
+        assert scene is not None
         try:
-            messages = [(topic, proto.SerializeToString()) for topic, proto in self.scene.messages(t_ns, packed)]
+            messages = [(topic, proto.SerializeToString()) for topic, proto in scene.messages(t_ns, packed, draw)]
         except Exception as exc:  # a fault in the 3D scene (a drawing) must not end the session: the rest goes on
             self._scene_failed(t_ns, exc)
             return
+        self.scene_frames_dropped = scene.frames_dropped
         for topic, data in messages:
             self.mcap.add_message(self.channels[topic], t_ns, data, t_ns)
 
@@ -225,7 +226,7 @@ class LogWriter:
 
     def finish(self) -> None:
         if not self.events_only and self.last_flush is not None:
-            self._say_skipped(self.last_flush)
+            self._say_dropped(self.last_flush)
         self.mcap.finish()
         self.f.flush()
 
