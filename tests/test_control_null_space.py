@@ -315,7 +315,8 @@ def test_the_null_space_parameters_reach_the_control_law(tmp_path: Path) -> None
     assert law.null_space is not None and law.null_space.config == ns
     assert np.allclose(np.asarray(law.null_space.posture), np.radians(posture))
     assert build_controller(_config(tmp_path, null_space={"enabled": False}), maps, ROBOT).null_space is None
-    assert _config(tmp_path).null_space == NullSpaceConfig() and not NullSpaceConfig().enabled  # off by default
+    assert _config(tmp_path).null_space == NullSpaceConfig() and NullSpaceConfig().enabled  # on by default
+    assert build_controller(_config(tmp_path), maps, ROBOT).null_space is not None
 
 
 def test_the_posture_converges_in_simulation_and_the_task_wrench_stays_the_arms_weight(tmp_path: Path) -> None:

@@ -40,8 +40,7 @@ its rated speed with joint 5 at its limit in the `explore` scenario). Every tick
   null-space torque arriving at once into a push on the arm. tau_friction acts from the first tick: it is as
   continuous as dq, and delayed it would leave the self-motion of the ramp uncompensated (2.7 mm of drift).
 
-Off by default (NullSpaceConfig.enabled) until `explore` has been re-measured over 10 seeds with tau_friction;
-docs/control.md, "The arm's null space", has the measurements and what remains.
+On by default (NullSpaceConfig.enabled); docs/control.md, "The arm's null space", has the measurements.
 
 A non-finite value raises NullSpaceError (a ControllerError: the control process enters its safe state).
 """
@@ -70,9 +69,7 @@ class NullSpaceConfig(BaseModel):
 
     model_config = ConfigDict(extra="forbid", frozen=True)
 
-    # off: no null-space torque at all (the law as before issue 11); on: the law above. Off by default until the
-    # 10-seed explore re-measure with tau_friction is done (docs/control.md, 'The arm's null space')
-    enabled: bool = False
+    enabled: bool = True  # False: no null-space torque at all, tau_ns nor tau_friction (the law before issue 11)
     posture_deg: JointVector | None = None  # (7,) deg within the joint limits; None: the session's start
     stiffness_nm_rad: Annotated[float, Field(ge=0, le=100)] = 3.0  # posture
     damping_nm_s_rad: Annotated[float, Field(ge=0, le=50)] = 15.0  # a null-space speed of at most torque_max / D
