@@ -21,7 +21,8 @@ its rated speed with joint 5 at its limit in the `explore` scenario). Every tick
 - the projector is Khatib's dynamically consistent one: J M^-1 N^T = 0, so tau_ns gives the arm frame no
   acceleration and the patient in the brace feels none of it. The static projector I - J^T (J^+)^T only rules out
   a force at rest: its torque still accelerates the arm frame through the robot's inertia, felt as a push
-  whenever the posture or the damping acts. Cost: M^-1 (Pinocchio, about 2 us) and one 6x6 eigendecomposition;
+  whenever the posture or the damping acts. Cost: M^-1 (Pinocchio, about 2 us) and a 6x6 eigendecomposition,
+  twice (tau_friction needs them too);
 - near a task singularity Lambda is inverted with damping: the eigenvalues mu of J M^-1 J^T (inverse effective
   masses, 1/kg and 1/(kg m^2)) become mu / (mu^2 + lambda^2), lambda^2 = lambda_max^2 (1 - (mu_min / eps)^2)
   when mu_min < eps and 0 otherwise, so the projector is exact away from singularities and bounded at them;
