@@ -66,3 +66,35 @@ def test_a_config_stored_before_the_union_is_read_as_the_stand_in() -> None:
     old |= {"backend": "mujoco", "scenario": "explore", "seed": 7}
     assert SessionConfig.model_validate(old).backend == MujocoOptions(scenario="explore", seed=7)
     assert config(scenario="exp1").backend == MujocoOptions(scenario="exp1")
+
+
+def test_towards_a_real_robot_the_friction_term_is_off_unless_the_config_sets_it() -> None:
+    # the stand-in's joint friction is cancelled by default; a real iiwa's is unidentified (config.py says why)
+    sim = config().null_space
+    assert sim.enabled and sim.friction_viscous_nm_s_rad > 0 and sim.friction_coulomb_nm > 0
+    for backend in ({"kind": "fri"}, FriOptions()):
+        ns = config(backend=backend).null_space
+        assert ns.enabled and ns.friction_viscous_nm_s_rad == 0.0 and ns.friction_coulomb_nm == 0.0
+        assert ns.stiffness_nm_rad == sim.stiffness_nm_rad  # the rest of the law as on the stand-in
+    kept = config(backend={"kind": "fri"}, null_space={"stiffness_nm_rad": 2.0}).null_space
+    assert kept.stiffness_nm_rad == 2.0 and kept.friction_coulomb_nm == 0.0
+    identified = config(backend={"kind": "fri"}, null_space={"friction_viscous_nm_s_rad": 1.5}).null_space
+    assert identified.friction_viscous_nm_s_rad == 1.5  # identified on the robot: set explicitly, kept
+
+
+def test_session_run_flags_for_a_real_robot() -> None:
+    from app.cli import build_parser
+    from app.cli.common import UsageError
+    from app.cli.session import config_from_args
+
+    def cfg(*flags: str) -> SessionConfig:
+        return config_from_args(build_parser().parse_args(["session", "run", "--log", "s.mcap", *flags]))
+
+    plain = cfg("--backend", "fri")  # the port as --help says: FRI's 30200 (found: 'port: Input should be ...')
+    assert isinstance(plain.backend, FriOptions) and plain.backend.port == 30200
+    assert plain.null_space.friction_viscous_nm_s_rad == 0.0
+    identified = cfg("--backend", "fri", "--joint-friction", "0.8,0.3").null_space
+    assert (identified.friction_viscous_nm_s_rad, identified.friction_coulomb_nm) == (0.8, 0.3)
+    for bad in ("1", "nan,0", "30,0", "a,b"):
+        with pytest.raises(UsageError, match="--joint-friction"):
+            cfg("--backend", "fri", "--joint-friction", bad)

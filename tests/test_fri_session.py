@@ -110,13 +110,16 @@ class Run(NamedTuple):
     summary: dict[str, Any]
 
 
-def fri_session(tmp_path: Path, duration_s: float, *faults: str, scenario: str = "exp3") -> Run:
-    """A FRI session of duration_s against the emulator with `faults` (stopped by SIGINT when the client is done)."""
+def fri_session(
+    tmp_path: Path, duration_s: float, *faults: str, scenario: str = "exp3", flags: tuple[str, ...] = ()
+) -> Run:
+    """A FRI session of duration_s against the emulator with `faults` (stopped by SIGINT when the client is done);
+    `flags`: more `session run` flags."""
     port, log_path = free_udp_port(), tmp_path / "fri.mcap"
     cmd = [sys.executable, "-m", "app.cli", "session", "run", "--backend", "fri", "--fri-port", str(port),
            "--robot-host", "127.0.0.1", "--send-period-ms", str(PERIOD_MS), "--fri-timeout-periods",
            str(TIMEOUT_PERIODS), "--profile", "demo", "--duration", str(duration_s), "--log", str(log_path),
-           "--quiet"]  # fmt: skip
+           "--quiet", *flags]  # fmt: skip
     client = subprocess.Popen(cmd, cwd=REPO, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
     emulator = None
     try:
@@ -211,8 +214,11 @@ def test_a_fault_ends_in_the_safe_state_with_its_reason(tmp_path: Path, flag: st
 
 def test_a_fri_session_has_the_outcomes_of_the_direct_backend(tmp_path: Path) -> None:
     """exp3 over FRI and on the direct MuJoCo backend at the same rate: the same unsafe fraction within a few
-    percent and the same torque bounds (the guard's limit, and the guiding torque's peak within 30 %)."""
-    fri = fri_session(tmp_path, 10.0)
+    percent and the same torque bounds (the guard's limit, and the guiding torque's peak within 30 %). The same law
+    on both: the emulator's joints are the stand-in's, so their friction is known (a FRI session's default is none)."""
+    from controller.robot.description import JOINT_DAMPING, JOINT_FRICTION
+
+    fri = fri_session(tmp_path, 10.0, flags=("--joint-friction", f"{JOINT_DAMPING},{JOINT_FRICTION}"))
     assert fri.returncode == 0, fri.output
     direct_log = tmp_path / "direct.mcap"
     cmd = [sys.executable, "-m", "app.cli", "session", "run", "--profile", "demo", "--scenario", "exp3", "--duration",

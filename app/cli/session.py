@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 from pathlib import Path
 from typing import Any
 
@@ -17,6 +18,7 @@ from controller.control.backend_options import BACKEND_KINDS, FRI_DEFAULT_PORT, 
 from controller.control.config import PatientPlacement, SessionConfig
 from controller.control.law import TickResult
 from controller.control.modes import MODES
+from controller.control.null_space import NullSpaceConfig
 from controller.zones import ZONE_METHODS
 
 
@@ -38,7 +40,7 @@ def backend_from_args(args: argparse.Namespace) -> MujocoOptions | FriOptions:
         if args.scenario is not None or args.seed is not None:
             raise UsageError("--scenario and --seed are for the mujoco backend (the simulated patient)")
         return FriOptions(
-            port=args.fri_port,
+            port=FRI_DEFAULT_PORT if args.fri_port is None else args.fri_port,
             robot_host=args.robot_host,
             send_period_ms=args.send_period_ms,
             timeout_periods=args.fri_timeout_periods,
@@ -48,6 +50,23 @@ def backend_from_args(args: argparse.Namespace) -> MujocoOptions | FriOptions:
     if fri_flags:
         raise UsageError(f"{', '.join(fri_flags)}: for the fri backend only")
     return MujocoOptions(scenario=args.scenario or "exp3", seed=args.seed or 0)
+
+
+def joint_friction(text: str | None) -> NullSpaceConfig:
+    """The null-space law with --joint-friction "B,F": the joints' viscous (Nm s/rad) and Coulomb (Nm) friction it
+    cancels; None: the backend's default (SessionConfig: the stand-in's, or none towards a real robot)."""
+    if text is None:
+        return NullSpaceConfig()
+    try:
+        b, f = (float(x) for x in text.split(","))
+    except ValueError:
+        raise UsageError(f"--joint-friction must be B,F (Nm s/rad, Nm), e.g. 0.5,0.1; got {text!r}") from None
+    if not (math.isfinite(b) and math.isfinite(f)):
+        raise UsageError(f"--joint-friction must be finite numbers, got {text!r}")
+    try:
+        return NullSpaceConfig(friction_viscous_nm_s_rad=b, friction_coulomb_nm=f)
+    except ValidationError as exc:
+        raise UsageError(f"--joint-friction: {exc.errors()[0]['msg']}") from exc
 
 
 def config_from_args(args: argparse.Namespace) -> SessionConfig:
@@ -72,6 +91,7 @@ def config_from_args(args: argparse.Namespace) -> SessionConfig:
             log_path=args.log,
             telemetry_port=args.telemetry_port,
             command_port=args.command_port,
+            null_space=joint_friction(args.joint_friction),
         )
     except ValidationError as exc:
         first = exc.errors()[0]
@@ -161,6 +181,13 @@ def add_commands(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> No
         type=finite_float,
         default=30.0,
         help="fri: seconds to wait for the robot to start commanding (default 30)",
+    )
+    run.add_argument(
+        "--joint-friction",
+        metavar="B,F",
+        help="the robot's joint friction the null-space law cancels: viscous Nm s/rad, Coulomb Nm (default: the "
+        "stand-in's 0.5,0.1 on mujoco; 0,0 on fri until identified on the robot, docs/robot.md; the FRI emulator's "
+        "joints are the stand-in's)",
     )
     # both authenticated with the session key in CUFFGUARD_SESSION_KEY (controller.control.channel, docs/security.md)
     run.add_argument(

@@ -63,6 +63,29 @@ class PatientPlacement(BaseModel):
         return R
 
 
+FRICTION_FIELDS = ("friction_viscous_nm_s_rad", "friction_coulomb_nm")
+
+
+def _no_friction_term_towards_fri(data: Any) -> Any:
+    """Towards a real robot (backend fri) the null-space law's friction term is off unless the config sets it.
+
+    Its defaults are the stand-in's joint friction (controller.robot.description). A real iiwa's friction is its
+    own, unidentified here, and its controller compensates part of it: cancelling a friction the joints do not have
+    would feed energy into the arm, where friction left uncancelled only resists the self-motion (it cannot push the
+    patient's arm further than the self-motion's own reaction). docs/robot.md: identify it before setting it."""
+    if not isinstance(data, Mapping):
+        return data
+    backend = data.get("backend")
+    kind = backend.get("kind") if isinstance(backend, Mapping) else getattr(backend, "kind", None)
+    if kind != "fri":
+        return data
+    ns = data.get("null_space")
+    given = ns.model_dump(exclude_unset=True) if isinstance(ns, NullSpaceConfig) else dict(ns or {})
+    if not set(FRICTION_FIELDS) & given.keys():
+        data = {**data, "null_space": {**given, **dict.fromkeys(FRICTION_FIELDS, 0.0)}}
+    return data
+
+
 class SessionConfig(BaseModel):
     """One session of one patient on one robot."""
 
@@ -121,7 +144,7 @@ class SessionConfig(BaseModel):
             kind = data.pop("backend", "mujoco")
             flat = {k: data.pop(k) for k in ("scenario", "seed") if k in data}
             data["backend"] = {"kind": kind, **flat}
-        return data
+        return _no_friction_term_towards_fri(data)
 
     @field_validator("threshold")
     @classmethod
