@@ -144,6 +144,7 @@ def test_a_plan_the_server_refuses_shows_why_in_the_form(
     error = form.locator(".error")
     page.page.wait_for_function("document.querySelector('#plan-form .error').textContent.length > 0")
     assert "held AR -50° is outside" in error.inner_text() and "-30..30" in error.inner_text()
+    assert "_deg" not in error.inner_text(), error.inner_text()  # the field in words, not its API name
     page.errors.clear()  # the 422 in the console: expected
 
 

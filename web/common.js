@@ -78,6 +78,14 @@ const FIELD_WORDS = {
   duration_s: "duration",
   rate_hz: "control rate",
   map_id: "strain maps",
+  plan_id: "therapy plan",
+  week_after_surgery: "week after surgery",
+  record_number: "record number",
+  date_of_birth: "date of birth",
+  surgery_date: "surgery date",
+  responsible_clinician_id: "responsible clinician",
+  from_week: "from week",
+  to_week: "to week",
 };
 
 /** One entry of a 422's detail as a clinician reads it: the field in words, then the message. */
@@ -86,8 +94,11 @@ function fieldMessage(d) {
   const msg = String(d.msg || "invalid");
   if (!parts.length) return msg;
   const name = parts[parts.length - 1];
-  if (msg.startsWith(`${name}:`) || msg.startsWith(`${parts.join(".")}:`)) return msg; // the server named it
-  return `${FIELD_WORDS[name] || name.replaceAll("_", " ")}: ${msg}`;
+  const words = FIELD_WORDS[name] || name.replaceAll("_", " ");
+  for (const named of [`${parts.join(".")}:`, `${name}:`]) {
+    if (msg.startsWith(named)) return `${words}:${msg.slice(named.length)}`; // the server named it: in words
+  }
+  return `${words}: ${msg}`;
 }
 
 /** Call the API with the token: the JSON answer, or with `blob: true` the body as a Blob (a PNG, a file). Give
