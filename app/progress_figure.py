@@ -5,6 +5,7 @@ guidance events. One PNG, for the patient's page and the course report."""
 from __future__ import annotations
 
 import io
+from zoneinfo import ZoneInfo
 
 import matplotlib
 
@@ -18,8 +19,9 @@ LEGEND = {"loc": "upper left", "bbox_to_anchor": (1.01, 1.0), "fontsize": 9}  # 
 ANGLES = (("AR", "tab:purple", "o"), ("PE", "tab:blue", "s"), ("SE", "tab:orange", "^"))
 
 
-def progress_png(entries: list[ProgressEntry], title: str) -> bytes:
-    """A PNG of the entries (oldest first); a figure that says so when there is none."""
+def progress_png(entries: list[ProgressEntry], title: str, zone: str = "UTC") -> bytes:
+    """A PNG of the entries (oldest first), their dates in the clinic's time `zone` (an IANA name); a figure that
+    says so when there is none."""
     fig, axes = plt.subplots(4, 1, figsize=(10.0, 10.5), sharex=True, layout="constrained")
     try:
         if not entries:
@@ -27,7 +29,7 @@ def progress_png(entries: list[ProgressEntry], title: str) -> bytes:
                 ax.set_axis_off()
             axes[0].text(0.5, 0.5, "no ended session yet", ha="center", va="center", fontsize=16)
         else:
-            _draw(axes, entries)
+            _draw(axes, entries, ZoneInfo(zone))
         fig.suptitle(title, fontsize=14)
         out = io.BytesIO()
         fig.savefig(out, dpi=100, format="png")
@@ -36,9 +38,9 @@ def progress_png(entries: list[ProgressEntry], title: str) -> bytes:
         plt.close(fig)
 
 
-def _draw(axes: np.ndarray, entries: list[ProgressEntry]) -> None:
+def _draw(axes: np.ndarray, entries: list[ProgressEntry], zone: ZoneInfo) -> None:
     x = np.arange(len(entries))
-    labels = [f"{e.date:%d %b}\n#{e.session_id}" for e in entries]
+    labels = [f"{e.date.astimezone(zone):%d %b}\n#{e.session_id}" for e in entries]
     ax = axes[0]
     for k, (angle, colour, marker) in enumerate(ANGLES):
         for i, e in enumerate(entries):

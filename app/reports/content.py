@@ -14,6 +14,7 @@ from dataclasses import dataclass, field
 from datetime import UTC, datetime
 from pathlib import Path
 from typing import Any
+from zoneinfo import ZoneInfo
 
 from app.models.progress import ProgressEntry
 from app.reports.clock import clinic_time
@@ -157,12 +158,13 @@ def session_chart(log_path: Path, tmp_dir: Path) -> Chart | None:
         return None
 
 
-def progress_table(entries: list[ProgressEntry]) -> tuple[list[str], list[list[str]]]:
+def progress_table(entries: list[ProgressEntry], zone: str = "UTC") -> tuple[list[str], list[list[str]]]:
+    """The course report's table: one row per session, its date in the clinic's time `zone` (an IANA name)."""
     header = ["session", "date", "status", "threshold", "duration", "range covered", "guided", "entries", "peak strain"]
     rows = [
         [
             str(e.session_id),
-            f"{e.date:%Y-%m-%d}",
+            f"{e.date.astimezone(ZoneInfo(zone)):%Y-%m-%d}",
             e.status,
             f"{e.threshold_percent:g} %" if e.threshold_percent is not None else "—",
             f"{e.duration_s:.0f} s",

@@ -5,7 +5,7 @@ from __future__ import annotations
 from fastapi import APIRouter, Response
 from fastapi.concurrency import run_in_threadpool
 
-from app.api.deps import DbDep, PatientId, PatientReader
+from app.api.deps import ContextDep, DbDep, PatientId, PatientReader
 from app.models.progress import ProgressEntry
 from app.store import patients, progress
 
@@ -30,12 +30,13 @@ def progress_csv(patient_id: PatientId, _: PatientReader, db: DbDep) -> Response
 
 
 @router.get("/progress.png", response_class=Response, responses={200: {"content": {"image/png": {}}}})
-async def progress_png(patient_id: PatientId, _: PatientReader, db: DbDep) -> Response:
+async def progress_png(patient_id: PatientId, _: PatientReader, db: DbDep, context: ContextDep) -> Response:
     """The progress chart: range covered, time guided, peak strain per tendon against the threshold, guidance
     events, session by session."""
     from app.progress_figure import progress_png as draw  # matplotlib: loaded on the first chart
 
     patient = patients.get_patient(db, patient_id)
     entries = progress.progress(db, patient_id)
-    png = await run_in_threadpool(draw, entries, f"{patient.name} (patient {patient.id}): progress")
+    title = f"{patient.name} (patient {patient.id}): progress"
+    png = await run_in_threadpool(draw, entries, title, context.settings.timezone)  # dates in the clinic's zone
     return Response(png, media_type="image/png")

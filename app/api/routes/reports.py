@@ -83,12 +83,13 @@ async def course_report(
         title = f"cuffguard course report: {patient.name}, {len(entries)} sessions"
         report = ReportContent(title=title, zone=context.settings.timezone)
         report.sections = [("Patient", patient_rows(patient))]
-        header, rows = progress_table(entries)
+        header, rows = progress_table(entries, context.settings.timezone)
         report.tables = [("Sessions", header, rows)]
         if entries:
             report.charts = [Chart("Session by session: range covered, time guided, peak strain per tendon "
                                    "against the threshold, guidance events.",
-                                   progress_png(entries, f"{patient.name}: progress"))]  # fmt: skip
+                                   progress_png(entries, f"{patient.name}: progress",
+                                                context.settings.timezone))]  # fmt: skip
         return report.sign(user)
 
     report = await run_in_threadpool(build)
