@@ -115,7 +115,7 @@ def bench_control(runs: int, quick: bool = False) -> None:
             "log: pack + send to the writer": logging,
             "log: build messages (writer process)": building,
             "whole step (tick + logging)": whole,
-            "null-space torque (off by default)": lambda k: null_space(*states[int(k[0])], jacobians[int(k[0])]),
+            "null-space law (in the tick)": lambda k: null_space(*states[int(k[0])], jacobians[int(k[0])]),
         }
         print(f"\n== control step on {len(states)} states of an exp3 session on {label}, {runs} runs")
         print("   (targets: whole step <= 100 us median, <= 250 us p99)")
