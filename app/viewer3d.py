@@ -13,13 +13,16 @@ queues) and redrawn at most REDRAW_HZ times a second on a thread of its own. The
 app.store.session_view, the same as the patient view's, again when the telemetry's zones_version changes.
 The scene is built once per session (_Scene: viser's handles); each message then only assigns the handles'
 properties (points, colours, position, visibility), which viser sends as small updates and skips when
-unchanged; the sphere's colours are sent again only when the map or the zones change.
+unchanged; the sphere's colours are sent again only when the map or the zones change. A session that sends
+nothing for IDLE_S (it ended) leaves the view: its nodes are removed and no session is shown until the next
+one's telemetry, so the next session's viewers are let in and never see the last patient's scene.
 """
 
 from __future__ import annotations
 
 import json
 import threading
+import time
 from typing import Any
 
 import numpy as np
@@ -34,6 +37,7 @@ from controller.robot.model import RobotModel
 from controller.shoulder import ShoulderFrame
 
 REDRAW_HZ = 30.0
+IDLE_S = 3.0  # s without the shown session's telemetry: it has ended (or is gone), the view lets it go
 FOREARM_M = 0.25  # drawn forearm length (the brace holds the forearm at 90 degrees to the upper arm)
 # The patient view's colour stops (web/patient.js): below the threshold, then above it.
 BELOW = np.array([[27, 58, 92], [44, 165, 141], [233, 227, 140]], dtype=float)
@@ -110,8 +114,8 @@ class _Scene:
 
     def __init__(self, scene: Any, s: _Session, n_robot_segments: int) -> None:
         shoulder = s.shoulder.p_base_shoulder
-        scene.add_icosphere("/shoulder", radius=0.03, color=(255, 255, 255), position=shoulder)
-        scene.add_label("/label", f"session {s.session_id}", position=shoulder + np.array([0.0, 0.0, 0.4]))
+        self.shoulder = scene.add_icosphere("/shoulder", radius=0.03, color=(255, 255, 255), position=shoulder)
+        self.label = scene.add_label("/label", f"session {s.session_id}", position=shoulder + np.array([0.0, 0.0, 0.4]))
         self.sphere = scene.add_point_cloud("/strain_sphere", s.sphere, np.zeros_like(s.sphere, dtype=np.uint8),
                                             point_size=0.012, point_shape="circle", visible=False)  # fmt: skip
         self.arm = scene.add_line_segments("/arm", np.tile(shoulder, (2, 2, 1)), ARM_SAFE, thickness=0.03,
@@ -122,6 +126,11 @@ class _Scene:
                                              thickness=0.06, visible=False)  # fmt: skip
         self.arm_safe = _segment_colours(ARM_SAFE, 2)
         self.arm_unsafe = _segment_colours(ARM_UNSAFE, 2)
+
+    def remove(self) -> None:
+        """Take the session's nodes out of the scene (the floor stays)."""
+        for node in (self.shoulder, self.label, self.sphere, self.arm, self.reference, self.robot):
+            node.remove()
 
 
 class StrainSphereViewer:
@@ -141,6 +150,7 @@ class StrainSphereViewer:
         self._scene: _Scene | None = None
         self._drawn: tuple[int, Any] | None = None  # (map index, zones version) of the sphere's colours
         self._zones_version: int | None = None
+        self._last_message = 0.0  # time.monotonic() of the shown session's last telemetry
         self.updates = 0
         self.error = ""
 
@@ -197,12 +207,24 @@ class StrainSphereViewer:
             with self._lock:
                 latest, self._latest = self._latest, None
             if latest is None:
+                if self._session is not None and time.monotonic() - self._last_message > IDLE_S:
+                    self._let_go()
                 continue
+            self._last_message = time.monotonic()
             try:
                 self._draw(*latest)
                 self.error = ""
             except Exception as exc:  # a bad message or a session whose maps are gone: say so, keep going
                 self.error = f"{type(exc).__name__}: {exc}"
+
+    def _let_go(self) -> None:
+        """The shown session sent nothing for IDLE_S (it ended, or its process is gone): its scene leaves the view,
+        and the view shows no session, so that the next session's viewers are let in (the API's proxy lets a
+        viewer in only for the session shown, or when none is) and never see this one's patient."""
+        if self._scene is not None:
+            with self._server.atomic():
+                self._scene.remove()
+        self._session, self._scene, self._drawn, self._zones_version = None, None, None, None
 
     # drawing ----------------------------------------------------------------------------------------------------
     def _load(self, session_id: int) -> _Session:

@@ -50,7 +50,7 @@ DURATION_S = {
     "rotation_90": 6.0,
     "reach": 18.0,
     "exp1": 14.0,
-    "exp2": 8.0,
+    "exp2": 9.0,  # exit just before 8 s with the null-space law off, just after with it on (guided 5.22 s, not 5.16)
     "exp3": 10.0,
 }
 
