@@ -45,6 +45,8 @@ def test_only_the_open_patients_data_is_on_screen(page: Page, server: ServerProc
     assert api.post(f"/api/sessions/{sid}/start").status_code == 200
     wait_status(api, sid, ENDED, timeout_s=60)
     fresh = api.post("/api/patients", json=patient_body(name="No Maps Yet", threshold={"overall_percent": 2.4})).json()
+    not_found: list[str] = []  # the preview's 404s for the patient without maps; their console lines come late
+    page.page.on("response", lambda r: r.status == 404 and not_found.append(r.url))
 
     open_dashboard(page, server, 1)
     page.page.wait_for_function("document.getElementById('zones-image').naturalWidth > 100", timeout=20000)
@@ -67,7 +69,9 @@ def test_only_the_open_patients_data_is_on_screen(page: Page, server: ServerProc
     page.page.wait_for_function("document.getElementById('zones-image').naturalWidth > 100", timeout=30000)
     assert "zones on the" in page.page.locator("#zones-summary").inner_text()
     assert page.page.locator("#zones-form .error").inner_text() == ""
-    assert page.external == [] and page.errors == []
+    assert not_found and all(f"/api/patients/{fresh['id']}/zones" in url for url in not_found), not_found
+    errors = [e for e in page.errors if "status of 404 (Not Found)" not in e]  # those 404s, logged after the clear
+    assert page.external == [] and errors == []
 
 
 @pytest.mark.parametrize("name", ["   ", "\t", "a\x00b", "line\nbreak"])
