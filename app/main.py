@@ -24,7 +24,7 @@ from app.api import errors
 from app.api.context import AppContext
 from app.api.request_gate import RequestGate
 from app.api.router import api_router
-from app.api.routes import viewer, viewer_proxy, web, web_libs
+from app.api.routes import foxglove_proxy, viewer, viewer_proxy, web, web_libs
 from app.api.security_headers import SecurityHeaders
 from app.core import data_dir
 from app.core.config import Settings
@@ -153,6 +153,7 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     app.include_router(web.router)
     app.include_router(viewer.router)
     app.include_router(viewer_proxy.router)
+    app.include_router(foxglove_proxy.router)
     app.mount(web.DOCS_ASSETS, web.swagger_assets, name="docs-assets")
     app.mount("/web", web.WebFiles(), name="web")
     for path, files in web_libs.mounts():

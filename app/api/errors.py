@@ -28,7 +28,8 @@ STATUS = {
 }
 
 
-def _status(exc: errors.ServiceError) -> int:
+def service_status(exc: errors.ServiceError) -> int:
+    """The HTTP status of a domain error (also the answer to a refused WebSocket upgrade)."""
     for cls in type(exc).__mro__:
         if cls in STATUS:
             return STATUS[cls]
@@ -37,7 +38,7 @@ def _status(exc: errors.ServiceError) -> int:
 
 async def service_error_handler(request: Request, exc: Exception) -> JSONResponse:
     assert isinstance(exc, errors.ServiceError)
-    status = _status(exc)
+    status = service_status(exc)
     headers = {"WWW-Authenticate": "Bearer"} if status == 401 else None
     if isinstance(exc, errors.TooManyRequests):
         headers = {"Retry-After": str(max(1, math.ceil(exc.retry_after_s)))}

@@ -1,7 +1,7 @@
 """`cuffguard serve`: the session server (FastAPI + uvicorn) on a data folder.
 
     cuffguard serve [--host 127.0.0.1] [--port 8000] [--data DIR] [--viewer-port 8081|off] [--fri-robot HOST[:PORT]]
-                    [--ssl-certfile CERT --ssl-keyfile KEY] [--log-patient-name] [--dev]
+                    [--ssl-certfile CERT --ssl-keyfile KEY] [--log-patient-name] [--foxglove-live] [--dev]
 
 Flags override the environment (CUFFGUARD_HOST, CUFFGUARD_PORT, CUFFGUARD_DATA; see app/core/config.py).
 --port 0 binds any free port; the server prints the address it listens on ("cuffguard: serving on ...").
@@ -73,6 +73,11 @@ def add_commands(sub: Any) -> None:
         "--log-patient-name", action="store_true", default=None,
         help="session logs name the patient by name (default $CUFFGUARD_LOG_PATIENT_NAME or by id: 'patient 12')",
     )  # fmt: skip
+    p.add_argument(
+        "--foxglove-live", action="store_true", default=None,
+        help="serve each session live to Foxglove on a loopback port of its own, reached through"
+        " /api/sessions/{id}/foxglove with the session's access rules (default $CUFFGUARD_FOXGLOVE_LIVE or off)",
+    )  # fmt: skip
     p.add_argument("--ssl-certfile", default=None, help="serve HTTPS with this certificate (PEM; docs/security.md)")
     p.add_argument("--ssl-keyfile", default=None, help="and its private key (PEM)")
     p.add_argument("--dev", action="store_true", help="development mode (accepts weak given secrets)")
@@ -100,7 +105,7 @@ def cmd_serve(args: argparse.Namespace) -> int:
     try:
         settings = Settings.from_env(
             host=args.host, port=args.port, data_dir=args.data, environment="development" if args.dev else None,
-            log_patient_name=args.log_patient_name,
+            log_patient_name=args.log_patient_name, foxglove_live=args.foxglove_live,
             viewer_port=args.viewer_port, fri_robot=args.fri_robot, timezone=args.timezone,
         )  # fmt: skip
     except ValidationError as exc:

@@ -91,6 +91,7 @@ def config_from_args(args: argparse.Namespace) -> SessionConfig:
             log_path=args.log,
             telemetry_port=args.telemetry_port,
             command_port=args.command_port,
+            foxglove_port=args.foxglove_port,
             null_space=joint_friction(args.joint_friction),
         )
     except ValidationError as exc:
@@ -104,6 +105,8 @@ def cmd_session_run(args: argparse.Namespace) -> int:
     config = config_from_args(args)
     if config.log_path.exists():
         raise UsageError(f"{config.log_path} exists: a session log is never overwritten")
+    if config.foxglove_port is not None:
+        print(f"live in Foxglove: ws://127.0.0.1:{config.foxglove_port} (loopback only; docs/logs.md)", flush=True)
     desc = f"{config.backend.label}, {config.mode}"
     bar = tqdm(total=round(config.duration_s, 1), unit="s", desc=desc, disable=args.quiet)
     state = {"shown": 0.0, "ticks": 0, "unsafe": 0}
@@ -199,6 +202,13 @@ def add_commands(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> No
         "--command-port",
         type=int,
         help="take pause/resume/stop/threshold as UDP on 127.0.0.1:PORT (needs CUFFGUARD_SESSION_KEY)",
+    )
+    run.add_argument(
+        "--foxglove-port",
+        type=int,
+        metavar="PORT",
+        help="serve the session live to Foxglove (its WebSocket protocol, the log's topics and schemas) on "
+        "127.0.0.1:PORT only, from the log writer (default: off; docs/logs.md)",
     )
     run.add_argument("--quiet", action="store_true", help="no progress bar")
     run.set_defaults(func=cmd_session_run)

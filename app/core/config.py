@@ -15,6 +15,8 @@
     CUFFGUARD_WEB                where the browser pages are (default web/ beside the code)
     CUFFGUARD_VIEWER_PORT        TCP port of the 3D strain-sphere view (viser; default 8081, 0 = any free,
                                  off = no 3D view; a taken port: viser takes the next free one)
+    CUFFGUARD_FOXGLOVE_LIVE      1: every session is served live to Foxglove (its WebSocket protocol) on a loopback
+                                 port of its own, reached through /api/sessions/{id}/foxglove (default 0: off)
     CUFFGUARD_PUBLIC_DOCS        1: /docs and /openapi.json for anyone (default 0: for logged-in users only)
     CUFFGUARD_MAP_SCHEDULER      a Dask scheduler (tls://host:port or tcp://host:port) for strain-map jobs;
                                  default none: a job runs on this machine (its workers in a local cluster)
@@ -65,6 +67,9 @@ class Settings(BaseModel):
     profiles_dir: Path = Field(default_factory=profiles_dir, description="shipped profiles (the demo patient)")
     web_dir: Path = Field(default_factory=web_dir, description="the browser pages (dashboard, patient view)")
     viewer_port: int | None = Field(default=8081, ge=0, le=65535, description="3D view (viser) port; None: off")
+    foxglove_live: bool = Field(
+        default=False, description="sessions served live to Foxglove (a loopback port each, through the API); off"
+    )
     map_scheduler: str | None = Field(
         default=None, pattern=r"^(tcp|tls)://\S+$", description="Dask scheduler for map jobs; None: this machine"
     )
@@ -153,6 +158,7 @@ class Settings(BaseModel):
             "profiles_dir": "CUFFGUARD_PROFILES",
             "web_dir": "CUFFGUARD_WEB",
             "viewer_port": "CUFFGUARD_VIEWER_PORT",
+            "foxglove_live": "CUFFGUARD_FOXGLOVE_LIVE",
             "map_scheduler": "CUFFGUARD_MAP_SCHEDULER",
             "public_docs": "CUFFGUARD_PUBLIC_DOCS",
             "log_patient_name": "CUFFGUARD_LOG_PATIENT_NAME",

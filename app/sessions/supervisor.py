@@ -126,6 +126,13 @@ def _bind_udp(port: int = 0) -> socket.socket | None:
     return sock
 
 
+def _free_tcp_port() -> int:
+    """A TCP port free on 127.0.0.1 now (the kernel's choice; another program could take it before it is bound)."""
+    with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as sock:
+        sock.bind(("127.0.0.1", 0))
+        return int(sock.getsockname()[1])
+
+
 def pid_runs(pid: int, config_path: Path) -> bool:
     """Whether `pid` is a live (not zombie) control process of this config (guards against PID reuse)."""
     try:
@@ -140,6 +147,7 @@ class SessionSupervisor:
     def __init__(self, sessions: sessionmaker[Session], settings: Settings) -> None:
         self._sessions = sessions
         self._dir = store.sessions_dir(settings.data_dir)
+        self._foxglove_live = settings.foxglove_live  # each session served live to Foxglove on a port of its own
         self._lock = threading.Lock()
         self._watched: dict[int, Watched] = {}
         self._subscribers: dict[int, set[Subscriber]] = {}
@@ -201,6 +209,8 @@ class SessionSupervisor:
             telemetry_port, command_port = sock.getsockname()[1], command_sock.getsockname()[1]
             config = {**row.config, "telemetry_port": telemetry_port, "command_port": command_port,
                       "command_fd": command_sock.fileno()}  # fmt: skip
+            if self._foxglove_live:  # a free loopback port now; the log writer binds it (log_live; a taken one: off)
+                config["foxglove_port"] = _free_tcp_port()
             path = self._dir / f"{row.id}.json"
             path.write_text(json.dumps(config), encoding="utf-8")
             key = new_key()  # in the child's environment only, and kept owner-only for a restarted server

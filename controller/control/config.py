@@ -125,6 +125,9 @@ class SessionConfig(BaseModel):
     telemetry_port: Annotated[int, Field(ge=1, le=65535)] | None = None  # UDP on 127.0.0.1
     telemetry_rate_hz: Annotated[float, Field(ge=30, le=200)] = 50.0
     command_port: Annotated[int, Field(ge=0, le=65535)] | None = None  # UDP on 127.0.0.1; 0: any free port
+    # the session live in Foxglove (its WebSocket protocol, controller.control.log_live): TCP on 127.0.0.1 at this
+    # port, served by the log writer process; None: off (the default)
+    foxglove_port: Annotated[int, Field(ge=1, le=65535)] | None = None
     # an already-bound UDP command socket inherited from the launcher (the server): no command is lost at start
     command_fd: Annotated[int, Field(ge=3, le=65535)] | None = None
     hold_s: Annotated[float, Field(ge=0.0, le=10.0)] = 1.0  # safe state: hold with high damping, then stop

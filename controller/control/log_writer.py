@@ -12,6 +12,11 @@ waits (log_scene.SceneBuilder.messages' draw). The project's own topics (state, 
 arm poses are always written, every tick. The dropped frames are counted in the log: one warning event on
 /events per flush interval that dropped any ("the log's 3D scene dropped N frames ...").
 
+Live (off by default): with a `live` server (controller.control.log_live), every message written to the log
+also goes, with the same topic, schema and bytes, to foxglove-sdk's WebSocket server in this process, for
+Foxglove's app (through the session server's authenticated proxy). A live server that cannot start or publish
+stops with a warning event saying why; the log and the session go on.
+
 A full disk ends the session in the safe state, never silently (issue 12):
 - Before each flush the writer checks the free space of the log's file system. Below `reserve_bytes` (room for
   the summary, the footer, the server's records), it says so to the control process (which enters the safe state
@@ -30,14 +35,16 @@ import json
 import os
 import re
 import signal
+import sys
 from collections.abc import Callable, Mapping
 from multiprocessing.connection import Connection
 from typing import Any, BinaryIO
 
 import msgspec
 from mcap.writer import CompressionType, Writer
-from mcap_protobuf.schema import register_schema
+from mcap_protobuf.schema import build_file_descriptor_set
 
+from controller.control.log_live import ChannelSpec, LiveServer
 from controller.control.log_precision import rounded
 from controller.control.log_scene import SCENE_CHANNELS, SceneBuilder
 from controller.control.messages import CHANNELS
@@ -71,9 +78,11 @@ class LogWriter:
         reserve_bytes: int,
         compression: CompressionType = CompressionType.ZSTD,
         round_json: bool = True,
+        live: LiveServer | None = None,
     ) -> None:
         """reserve_bytes <= 0: no free-space check (a file in memory). compression, round_json: what the bench
-        compares (bench.log_size); the log uses the defaults."""
+        compares (bench.log_size); the log uses the defaults. live: the session served to Foxglove too (started
+        by `start`, stopped by `finish`)."""
         self.f = f
         self.status = status
         self.builder = builder
@@ -95,22 +104,20 @@ class LogWriter:
         self.max_lag_ns = int(SCENE_MAX_LAG_S * 1e9)
         self.scene_frames_dropped = 0  # scene frames (SCENE_HZ) dropped because the writer was behind
         self._dropped_said = 0  # of those, already counted in a warning event
+        self.live = live
 
     def start(self, metadata: Mapping[str, str], attachments: Mapping[str, tuple[str, bytes]], start_ns: int) -> None:
         self.mcap.start(profile="", library="cuffguard")
-        scene_topics = SCENE_CHANNELS if self.scene is not None else {}
-        for topic, model in CHANNELS.items():
-            if topic in scene_topics:
-                continue  # written in Foxglove's schema instead
-            schema = json.dumps(model.model_json_schema()).encode()
-            schema_id = self.mcap.register_schema(name=model.__name__, encoding="jsonschema", data=schema)
-            self.channels[topic] = self.mcap.register_channel(topic, "json", schema_id)
+        specs = self.channel_specs()
         schema_ids: dict[str, int] = {}
-        for topic, message_class in scene_topics.items():
-            name = message_class.DESCRIPTOR.full_name
-            if name not in schema_ids:
-                schema_ids[name] = register_schema(self.mcap, message_class)
-            self.channels[topic] = self.mcap.register_channel(topic, "protobuf", schema_ids[name])
+        for topic, spec in specs.items():
+            if spec.schema_name not in schema_ids:
+                schema_ids[spec.schema_name] = self.mcap.register_schema(
+                    name=spec.schema_name, encoding=spec.schema_encoding, data=spec.schema_data
+                )
+            self.channels[topic] = self.mcap.register_channel(
+                topic, spec.message_encoding, schema_ids[spec.schema_name]
+            )
         self.mcap.add_metadata("session", {str(k): str(v) for k, v in metadata.items()})
         for name, (media_type, data) in attachments.items():
             self.mcap.add_attachment(start_ns, start_ns, name, media_type, data)
@@ -121,7 +128,49 @@ class LogWriter:
                 self.scene.prepare()  # the robot model now, before the loop's first tick, not on the hot path
             except Exception as exc:  # a drawing must never end a session: see _scene
                 self._scene_failed(start_ns, exc)
+        if self.live is not None:
+            try:
+                self.live.start(specs)
+            except Exception as exc:  # the live view must never end a session: see _live_failed
+                self._live_failed(start_ns, exc)
         self.flush()
+
+    def channel_specs(self) -> dict[str, ChannelSpec]:
+        """topic -> how it is written: the log's channels, and the live server's (the same)."""
+        specs: dict[str, ChannelSpec] = {}
+        scene_topics = SCENE_CHANNELS if self.scene is not None else {}
+        for topic, model in CHANNELS.items():
+            if topic in scene_topics:
+                continue  # written in Foxglove's schema instead
+            schema = json.dumps(model.model_json_schema()).encode()
+            specs[topic] = ChannelSpec("json", model.__name__, "jsonschema", schema)
+        descriptors: dict[str, bytes] = {}
+        for topic, message_class in scene_topics.items():
+            name = message_class.DESCRIPTOR.full_name
+            if name not in descriptors:  # mcap-protobuf-support's FileDescriptorSet, as its register_schema writes
+                descriptors[name] = build_file_descriptor_set(message_class).SerializeToString()
+            specs[topic] = ChannelSpec("protobuf", name, "protobuf", descriptors[name])
+        return specs
+
+    def _add(self, topic: str, t_ns: int, data: bytes) -> None:
+        """One message into the log (and to the live server)."""
+        self.mcap.add_message(self.channels[topic], t_ns, data, t_ns)
+        if self.live is not None:
+            try:
+                self.live.publish(topic, t_ns, data)
+            except Exception as exc:
+                self._live_failed(t_ns, exc)
+
+    def _live_failed(self, t_ns: int, exc: Exception) -> None:
+        """The live server stops, said in the log's events; the log and the session go on."""
+        live, self.live = self.live, None
+        if live is not None:
+            with contextlib.suppress(Exception):
+                live.stop()
+        reason = f"the live Foxglove server stopped: {exc}"
+        print(f"cuffguard: {reason} (the session and its log go on)", file=sys.stderr, flush=True)
+        event = {"kind": "warning", "state": "", "reason": reason, "detail": "the session and its log go on"}
+        self.mcap.add_message(self.channels["/events"], t_ns, self.encode(event), t_ns)
 
     def fail(self, reason: str) -> None:
         with contextlib.suppress(OSError):
@@ -145,7 +194,7 @@ class LogWriter:
     def frame(self, kind: str, name: str, t_ns: int, body: Any) -> None:
         if self.events_only:
             if kind == "w" and name == "/events":
-                self.mcap.add_message(self.channels[name], t_ns, self.encode(body), t_ns)
+                self._add(name, t_ns, self.encode(body))
                 self.mcap.flush()
                 self.good_offset = self.f.tell()
             return
@@ -155,11 +204,11 @@ class LogWriter:
                 if channel is not None and topic not in self.scene_topics:
                     if topic == "/strain" and self.threshold:
                         message = {**message, "threshold": self.threshold}
-                    self.mcap.add_message(channel, t_ns, self.encode(self.round(topic, message)), t_ns)
+                    self._add(topic, t_ns, self.encode(self.round(topic, message)))
             if self.scene is not None:  # behind: the state first, the drawings later (module docstring)
                 self._scene(t_ns, body, draw=self.newest_ns is None or self.newest_ns - t_ns <= self.max_lag_ns)
         elif kind == "w":
-            self.mcap.add_message(self.channels[name], t_ns, self.encode(self.round(name, body)), t_ns)
+            self._add(name, t_ns, self.encode(self.round(name, body)))
         elif kind == "a":
             self.mcap.add_attachment(t_ns, t_ns, name, body[0], bytes(body[1]))
             match = _ZONES_NAME.fullmatch(name)
@@ -191,7 +240,7 @@ class LogWriter:
             f"{SCENE_MAX_LAG_S:g} s; {self.scene_frames_dropped} so far; the session's own topics and the arm "
             "poses are complete",
         }
-        self.mcap.add_message(self.channels["/events"], t_ns, self.encode(event), t_ns)
+        self._add("/events", t_ns, self.encode(event))
 
     def _scene(self, t_ns: int, packed: list, draw: bool) -> None:
         scene = self.scene
@@ -203,13 +252,13 @@ class LogWriter:
             return
         self.scene_frames_dropped = scene.frames_dropped
         for topic, data in messages:
-            self.mcap.add_message(self.channels[topic], t_ns, data, t_ns)
+            self._add(topic, t_ns, data)
 
     def _scene_failed(self, t_ns: int, exc: Exception) -> None:
         """The scene stops (its topics end here), said in the log's events; the session's own topics go on."""
         self.scene = None
         event = {"kind": "warning", "state": "", "reason": f"the log's 3D scene stopped: {exc!r}", "detail": ""}
-        self.mcap.add_message(self.channels["/events"], t_ns, self.encode(event), t_ns)
+        self._add("/events", t_ns, self.encode(event))
 
     def _zones_in_force(self, data: bytes) -> dict[str, Any] | None:
         """A zone set's JSON: its threshold per tendon becomes /strain's `threshold`."""
@@ -227,8 +276,16 @@ class LogWriter:
     def finish(self) -> None:
         if not self.events_only and self.last_flush is not None:
             self._say_dropped(self.last_flush)
+        self.stop_live()
         self.mcap.finish()
         self.f.flush()
+
+    def stop_live(self) -> None:
+        """The live server stopped (its clients disconnected); the log is not affected. Idempotent."""
+        live, self.live = self.live, None
+        if live is not None:
+            with contextlib.suppress(Exception):
+                live.stop()
 
 
 def writer_main(
@@ -242,14 +299,17 @@ def writer_main(
     flush_interval_s: float,
     start_ns: int,
     reserve_bytes: int,
+    live_port: int | None = None,
 ) -> None:
-    """The log writer process: frames from the pipe -> MCAP records, until the pipe closes."""
+    """The log writer process: frames from the pipe -> MCAP records, until the pipe closes. live_port: serve
+    the session to Foxglove on 127.0.0.1:live_port too (controller.control.log_live; None: not)."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     signal.signal(signal.SIGTERM, signal.SIG_IGN)
     signal.signal(signal.SIGXFSZ, signal.SIG_IGN)  # past a file-size limit: EFBIG, handled, rather than a kill
     unpack = msgspec.msgpack.Decoder()
     f = open(path, "wb")
-    log = LogWriter(f, status, builder, scene, flush_interval_s, reserve_bytes)
+    live = LiveServer(live_port) if live_port is not None else None
+    log = LogWriter(f, status, builder, scene, flush_interval_s, reserve_bytes, live=live)
     fd = reader.fileno()
     try:
         log.start(metadata, attachments, start_ns)
@@ -285,6 +345,7 @@ def writer_main(
         except OSError as exc:
             log.failed = True
             log.fail(f"the session log cannot be written: {exc.strerror or exc}")
+    log.stop_live()
     if not log.failed:
         try:
             log.finish()

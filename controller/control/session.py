@@ -160,7 +160,8 @@ def run_session(
     try:
         builder = TickMessageBuilder(controller.probe, controller.shoulder)
         scene = scene_for_session(controller.shoulder, maps, controller.field.zones)
-        log = SessionLog(config.log_path, metadata, attachments, start_ns=start_ns, builder=builder, scene=scene)
+        log = SessionLog(config.log_path, metadata, attachments, start_ns=start_ns, builder=builder, scene=scene,
+                         live_port=config.foxglove_port)  # fmt: skip
         # No cyclic garbage collection during the loop: a full collection over the maps, zones and models can
         # stall a tick for tens of ms, and the loop's own objects are freed by reference counting.
         gc.collect()

@@ -57,6 +57,8 @@ class SessionLog:
     builder: turns pack_tick's list into a tick's messages (in the writer process; picklable). scene: the 3D
     scene in Foxglove's schemas (controller.control.log_scene; None: the arm poses as JSON, no scene).
     reserve_bytes: the free space the log leaves on its disk (log_writer: what a full disk does).
+    live_port: also serve the session to Foxglove on 127.0.0.1:live_port, from the writer process
+    (controller.control.log_live; None, the default: not).
     """
 
     def __init__(
@@ -69,6 +71,7 @@ class SessionLog:
         flush_interval_s: float = 0.25,
         scene: SceneBuilder | None = None,
         reserve_bytes: int = RESERVE_BYTES,
+        live_port: int | None = None,
     ) -> None:
         self.path = Path(path)
         self.start_ns = time.time_ns() if start_ns is None else int(start_ns)
@@ -92,6 +95,7 @@ class SessionLog:
                 flush_interval_s,
                 self.start_ns,
                 reserve_bytes,
+                live_port,
             ),
             name="cuffguard-session-log",
             daemon=False,

@@ -6,46 +6,32 @@ proxy is the only way to it from the network. Every request names a session and 
 rest of the API: the bearer token in the Authorization header or, because an iframe cannot send headers,
 `?token=` on the page, which then sets an HttpOnly, SameSite=Strict cookie scoped to this session's viewer path,
 so the WebSocket that viser's client opens at the page's own URL (without the query) carries it. The user must
-be allowed to read the session (a patient account: only its own); a WebSocket from another origin is refused.
+be allowed to read the session (a patient account: only its own); a WebSocket from another origin is refused
+(the token, the origin check, the refusals and the relay: app.api.socket_relay, shared with the Foxglove proxy).
 viser has one scene, that of the session whose telemetry came last (app.viewer3d); so a viewer is let in only
 while the scene shows this session (or none yet), and is disconnected the moment it starts to show another.
 """
 
 from __future__ import annotations
 
-import asyncio
-import contextlib
 from typing import Annotated, Any
 
 import httpx
 from fastapi import APIRouter, Depends, Request, WebSocket
 from fastapi.concurrency import run_in_threadpool
 from fastapi.responses import RedirectResponse, Response
-from websockets.asyncio.client import connect as ws_connect
-from websockets.exceptions import ConnectionClosed
 
 from app.api.context import AppContext
 from app.api.deps import MAX_ID, ContextDep, DbDep, user_from_token
 from app.api.routes.sessions import readable
 from app.api.security_headers import viewer_page_csp
+from app.api.socket_relay import UPSTREAM, check_origin, open_upstream, refuse, relay, request_token
 from app.core.errors import Conflict, NotFound, ServiceError
 
 router = APIRouter(prefix="/api/sessions", tags=["viewer"])
 COOKIE = "cuffguard_viewer"
-UPSTREAM = "127.0.0.1"
-RECHECK_S = 1.0  # an open viewer WebSocket checks its token this often, in s
 # what is passed on from viser's HTTP answers (its page and files)
 PASSED_HEADERS = ("content-type", "content-length", "content-encoding", "cache-control", "last-modified", "etag")
-
-
-def _token(headers: Any, query: Any, cookies: Any) -> tuple[str | None, bool]:
-    """(the bearer token of a request, whether it came in the query)."""
-    header = headers.get("authorization", "")
-    if header.startswith("Bearer "):
-        return header.removeprefix("Bearer ").strip(), False
-    if query.get("token"):
-        return str(query.get("token")), True
-    return cookies.get(COOKIE), False
 
 
 def _authorize(context: AppContext, viewer: Any, token: str | None, session_id: int) -> int:
@@ -76,7 +62,7 @@ def viewer_root(session_id: int, request: Request) -> RedirectResponse:
 
 def _page_token(request: Request, context: ContextDep, db: DbDep) -> tuple[str, bool]:
     """(the request's token, whether it came in the query): authenticated before the path is even parsed."""
-    token, in_query = _token(request.headers, request.query_params, request.cookies)
+    token, in_query = request_token(request.headers, request.query_params, request.cookies, COOKIE)
     user_from_token(context, db, token)
     assert token is not None
     return token, in_query
@@ -111,70 +97,28 @@ async def viewer_page(
 @router.websocket("/{session_id}/viewer")
 @router.websocket("/{session_id}/viewer/")
 async def viewer_socket(websocket: WebSocket, session_id: int) -> None:
-    """viser's WebSocket, relayed both ways once authorized (as the page); closed (1008) when refused, when
-    the view starts to show another session, or once the token fails (checked again every second: the account
-    deactivated, its password changed)."""
+    """viser's WebSocket, relayed both ways once authorized (as the page); refused with the API's status (401,
+    403, 404, 409), and closed (1008) when the view starts to show another session, or once the token fails
+    (checked again every second: the account deactivated, its password changed)."""
     context: AppContext = websocket.app.state.context
     viewer = getattr(websocket.app.state, "viewer", None)
-    token, _ = _token(websocket.headers, websocket.query_params, websocket.cookies)
-    origin, host = websocket.headers.get("origin"), websocket.headers.get("host", "")
+    token, _ = request_token(websocket.headers, websocket.query_params, websocket.cookies, COOKIE)
     try:
-        if origin is not None and origin.split("://", 1)[-1] != host:
-            raise Conflict("a WebSocket from another origin")
+        check_origin(websocket)
         port = await run_in_threadpool(_authorize, context, viewer, token, session_id)
     except ServiceError as exc:
-        await websocket.close(code=1008, reason=exc.message[:120])
+        await refuse(websocket, exc)
         return
-    protocols = [p.strip() for p in websocket.headers.get("sec-websocket-protocol", "").split(",") if p.strip()]
-    try:
-        upstream = await ws_connect(f"ws://{UPSTREAM}:{port}/", subprotocols=protocols or None,  # type: ignore[arg-type]
-                                    max_size=50 * 1024 * 1024, compression=None, open_timeout=10)  # fmt: skip
-    except (OSError, TimeoutError) as exc:
-        await websocket.close(code=1011, reason=f"the 3D view is not reachable: {exc}"[:120])
+    upstream = await open_upstream(websocket, port)
+    if upstream is None:
         return
-    await websocket.accept(subprotocol=upstream.subprotocol)
     assert viewer is not None  # _authorize found it
 
-    async def to_browser() -> None:
-        async for message in upstream:
-            if viewer.status()["session_id"] not in (None, session_id):
-                await websocket.close(code=1008, reason="the 3D view shows another session now")
-                return
-            if isinstance(message, bytes):
-                await websocket.send_bytes(message)
-            else:
-                await websocket.send_text(message)
+    def shows_another() -> str | None:
+        shown = viewer.status()["session_id"]
+        return "the 3D view shows another session now" if shown not in (None, session_id) else None
 
-    async def to_viewer() -> None:
-        while True:
-            message = await websocket.receive()
-            if message["type"] == "websocket.disconnect":
-                return
-            data = message.get("bytes")
-            await upstream.send(data if data is not None else message.get("text", ""))
+    async def authorize() -> object:
+        return await run_in_threadpool(_authorize, context, viewer, token, session_id)
 
-    async def token_still_valid() -> None:  # a deactivated account (or a changed password) is cut off
-        while True:
-            await asyncio.sleep(RECHECK_S)
-            try:
-                await run_in_threadpool(_authorize, context, viewer, token, session_id)
-            except ServiceError as exc:
-                await websocket.close(code=1008, reason=exc.message[:120])
-                return
-
-    tasks = [
-        asyncio.create_task(to_browser()),
-        asyncio.create_task(to_viewer()),
-        asyncio.create_task(token_still_valid()),
-    ]
-    try:
-        await asyncio.wait(tasks, return_when=asyncio.FIRST_COMPLETED)
-    except ConnectionClosed:
-        pass
-    finally:
-        for task in tasks:
-            task.cancel()
-        with contextlib.suppress(Exception):
-            await upstream.close()
-        with contextlib.suppress(Exception):
-            await websocket.close()
+    await relay(websocket, upstream, authorize, still_shown=shows_another)
