@@ -1,16 +1,19 @@
 """The `explore` scenario over many seeds: does the redundant arm stay clear of the safe state? (issue 11, 4)
 
     .venv/bin/python scripts/explore_seeds.py [--seeds 0-9] [--duration 120] [--threshold 2.4] [--jobs 1]
-                                              [--no-null-space] [--json FILE]
+                                              [--no-null-space] [--shoulder X,Y,Z] [--yaw DEG] [--json FILE]
 
 Each seed runs one simulated session (MuJoCo stand-in, demo patient and maps, free mode, 500 Hz, not real time)
 and prints one markdown row (docs/control.md): how it ended (the safe state and its reason, or the duration),
 the peak joint speed as a ratio to the joint's rated speed (and which joint; the safe state is entered above 2),
 the closest any joint came to its position limit (deg, and which joint; negative: past it, into MuJoCo's soft
-limit), the joints that came within 1 deg of a limit, the smallest manipulability
-sqrt(det(J J^T)) of the arm frame's Jacobian, and the time guided (unsafe, so guided by the law). A session is
-two processes (the loop and its log writer), so the default of one job keeps to the machine's two cores.
---no-null-space runs the law without its null-space torque, as it was before issue 11.
+limit), the closest a wrist joint (A5-A7) came, the joints that came within 1 deg of a limit, the smallest
+manipulability sqrt(det(J J^T)) of the arm frame's Jacobian, and the time guided (unsafe, so guided by the law).
+A session is two processes (the loop and its log writer), so the default of one job keeps to the machine's two
+cores.
+--no-null-space runs the law without its null-space torque, as it was before issue 11. --shoulder and --yaw place
+the patient elsewhere than the demo profile does (its p_base_shoulder_m, m, and R_base_shoulder = Rz(yaw)): the
+placements of scripts/placement_study.py.
 """
 
 from __future__ import annotations
@@ -27,8 +30,16 @@ from typing import Any
 REPO = Path(__file__).resolve().parents[1]
 
 
-def run_seed(seed: int, duration_s: float, threshold: float, null_space: bool, folder: str) -> dict[str, Any]:
-    """One explore session; its figures (see the module docstring)."""
+def run_seed(
+    seed: int,
+    duration_s: float,
+    threshold: float,
+    null_space: bool,
+    folder: str,
+    placement: dict[str, Any] | None = None,
+) -> dict[str, Any]:
+    """One explore session; its figures (see the module docstring). placement: profile fields replacing the demo
+    profile's (R_base_shoulder, p_base_shoulder_m)."""
     import numpy as np
 
     from controller.control.config import PatientPlacement, SessionConfig
@@ -37,7 +48,7 @@ def run_seed(seed: int, duration_s: float, threshold: float, null_space: bool, f
     from controller.robot.description import DQ_MAX, Q_LOWER, Q_UPPER
     from controller.robot.model import RobotModel
 
-    profile = json.loads((REPO / "profiles" / "demo" / "patient.json").read_text())
+    profile = {**json.loads((REPO / "profiles" / "demo" / "patient.json").read_text()), **(placement or {})}
     log_path = Path(folder) / f"explore-{seed}.mcap"
     config = SessionConfig.model_validate(
         {
@@ -79,6 +90,8 @@ def run_seed(seed: int, duration_s: float, threshold: float, null_space: bool, f
         "closest_limit_deg": math.degrees(float(distance[k_limit])),
         "closest_limit_joint": f"A{k_limit[1] + 1}",
         "closest_limit_per_joint_deg": np.degrees(distance.min(axis=0)).round(2).tolist(),
+        "closest_wrist_deg": math.degrees(float(distance[:, 4:].min())),
+        "p_base_shoulder_m": list(profile["p_base_shoulder_m"]),
         "min_manipulability": float(min(w)),
         "guided_s": summary["guidance"]["time_guided_s"],
         "wall_s": wall_s,
@@ -91,7 +104,8 @@ def row(r: dict[str, Any]) -> str:
     end = f"safe state at {r['duration_s']:.1f} s: {r['reason']}" if r["safe_state"] else "no (duration)"
     return (
         f"| {r['seed']} | {end} | {r['peak_speed_ratio']:.2f} ({r['peak_speed_joint']}) "
-        f"| {r['closest_limit_deg']:.1f} ({r['closest_limit_joint']}) | {at_limit or '-'} "
+        f"| {r['closest_limit_deg']:.1f} ({r['closest_limit_joint']}) | {r['closest_wrist_deg']:.1f} "
+        f"| {at_limit or '-'} "
         f"| {r['min_manipulability']:.4f} "
         f"| {r['guided_s']:.1f} |"
     )
@@ -106,6 +120,14 @@ def seeds(text: str) -> list[int]:
     return out
 
 
+def vector3(text: str) -> list[float]:
+    """'x,y,z' -> three finite numbers."""
+    values = [float(v) for v in text.split(",")]
+    if len(values) != 3 or not all(math.isfinite(v) for v in values):
+        raise argparse.ArgumentTypeError(f"want three finite numbers x,y,z, got {text!r}")
+    return values
+
+
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--seeds", type=seeds, default=list(range(10)), help="e.g. 0-9 or 1,4 (default 0-9)")
@@ -113,15 +135,26 @@ def main() -> int:
     parser.add_argument("--threshold", type=float, default=2.4, help="percent strain (default 2.4)")
     parser.add_argument("--jobs", type=int, choices=(1, 2), default=1, help="sessions at once (default 1)")
     parser.add_argument("--no-null-space", action="store_true", help="the law without its null-space torque")
+    parser.add_argument("--shoulder", type=vector3, help="p_base_shoulder_m X,Y,Z in m (default the demo profile's)")
+    parser.add_argument("--yaw", type=float, help="R_base_shoulder = Rz(yaw), deg (default the demo profile's)")
     parser.add_argument("--json", type=Path, help="write the figures here")
     args = parser.parse_args()
-    print("| seed | safe state | peak joint speed / rated | closest to a limit, deg | within 1 deg of a limit "
-          "| min manipulability | guided s |")  # fmt: skip
-    print("|---|---|---|---|---|---|---|")
+    placement: dict[str, Any] = {}
+    if args.shoulder is not None:
+        placement["p_base_shoulder_m"] = args.shoulder
+    if args.yaw is not None:
+        c, s = math.cos(math.radians(args.yaw)), math.sin(math.radians(args.yaw))
+        placement["R_base_shoulder"] = [[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]]
+    if placement:
+        print(f"placement: {placement}")
+    print("| seed | safe state | peak joint speed / rated | closest to a limit, deg | closest wrist (A5-A7), deg "
+          "| within 1 deg of a limit | min manipulability | guided s |")  # fmt: skip
+    print("|---|---|---|---|---|---|---|---|")
     results: list[dict[str, Any]] = []
     with tempfile.TemporaryDirectory() as tmp, ProcessPoolExecutor(max_workers=args.jobs) as pool:
         futures = [
-            pool.submit(run_seed, s, args.duration, args.threshold, not args.no_null_space, tmp) for s in args.seeds
+            pool.submit(run_seed, s, args.duration, args.threshold, not args.no_null_space, tmp, placement)
+            for s in args.seeds
         ]
         for future in futures:
             results.append(future.result())

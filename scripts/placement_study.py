@@ -34,7 +34,10 @@ default); then, every --step seconds, damped least squares from the last q to th
 their limits, as MuJoCo's limits stop them) and one step of the null-space law's overdamped self-motion over the
 step: the law's joint-space torque tau_0 = K (q_p - q) + tau_limits + tau_align + tau_manip (its functions and
 defaults, controller.control.null_space), projected on the self-motion, capped at the law's 5 Nm and divided by its
-damping D (15 Nm s/rad). --no-null-space follows the paths by damped least squares alone.
+damping D (15 Nm s/rad). --no-null-space follows the paths by damped least squares alone. --start widest starts
+each path from the IK solution of its start pose farthest from the joint limits instead (of the product's seeds and
+40 random ones): a what-if for the start configuration, which the product takes from RobotModel.ik's first
+converging seed. --only --placement AZ,D,H,YAW evaluates given placements without the search.
 
 Figures over every sample of the paths: the fraction the joints could not follow (unreached: a residual above
 1 mm or 0.01 rad, the arm held by joints at their limits), the fraction clear (followed with every joint at least
@@ -166,9 +169,10 @@ class PathFigures(NamedTuple):
 class Follower:
     """Follows paths of brace poses with the product's IK and the null-space law's preference (module docstring)."""
 
-    def __init__(self, robot: RobotModel, null_space: bool) -> None:
+    def __init__(self, robot: RobotModel, null_space: bool, start: str = "product") -> None:
         self.robot = robot
         self.null_space = null_space
+        self.start = start
         self.c = NullSpaceConfig()
         self.margin = math.radians(self.c.limit_margin_deg)
         self.align = math.radians(self.c.alignment_margin_deg)
@@ -219,14 +223,32 @@ class Follower:
             tau_ns *= c.torque_max_nm / peak
         return np.clip(q + tau_ns / c.damping_nm_s_rad * step_s, Q_LOWER, Q_UPPER)
 
+    def widest_start(self, R0: np.ndarray, p0: np.ndarray, tries: int = 40) -> np.ndarray:
+        """Of the IK solutions of the start pose from the product's seeds and `tries` random ones (a fixed
+        generator), the one with the largest smallest distance of any joint to its limits (--start widest: what
+        a start-pose IK that chose among the arm's configurations would give; not the product's)."""
+        rng = np.random.default_rng(0)
+        best, best_margin = None, -np.inf
+        for q0 in [None, *rng.uniform(Q_LOWER, Q_UPPER, size=(tries, 7))]:
+            try:
+                q = self.robot.ik(R0, p0, q0=q0, options=IkOptions(max_iter=100))
+            except RobotError:
+                continue
+            margin = float(np.minimum(q - Q_LOWER, Q_UPPER - q).min())
+            if margin > best_margin:
+                best, best_margin = q, margin
+        if best is None:
+            raise RobotError("start pose unreachable")
+        return best
+
     def follow(self, shoulder: ShoulderFrame, path: Path_) -> PathFigures:
-        """Follow one path from the product's start configuration (module docstring)."""
+        """Follow one path from its start configuration (module docstring; --start)."""
         alpha_deg = path.alpha_deg
         margins = np.full(7, np.inf)
         w_min, reached, clear, wrist_near = np.inf, 0, 0, 0
         try:
             R0, p0 = shoulder.ee_pose(alpha_deg[0])
-            q = self.robot.ik(R0, p0)
+            q = self.robot.ik(R0, p0) if self.start == "product" else self.widest_start(R0, p0)
         except RobotError:
             return PathFigures(np.full(7, np.nan), 0.0, len(alpha_deg), 0, 0, 0)
         q_p = q.copy()
@@ -390,6 +412,17 @@ def floats(text: str) -> list[float]:
     return [float(v) for v in text.split(",")]
 
 
+def placement_arg(text: str) -> Placement:
+    """'az,d,h,yaw' -> a Placement within BOUNDS."""
+    try:
+        p = Placement(*(float(v) for v in text.split(",")))
+    except (TypeError, ValueError) as exc:
+        raise argparse.ArgumentTypeError(f"want azimuth_deg,distance_m,height_m,yaw_deg, got {text!r}") from exc
+    if not p.within_bounds():
+        raise argparse.ArgumentTypeError(f"{text!r} is outside the bounds {BOUNDS}")
+    return p
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     parser = argparse.ArgumentParser(
         description=__doc__.split("\n\n")[0],
@@ -413,6 +446,12 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument("--rom-steps", type=floats, default=[30.0, 20.0, 20.0],
                         help="range-of-motion grid steps AR,PE,SE deg (default 30,20,20)")  # fmt: skip
     parser.add_argument("--no-null-space", action="store_true", help="follow the paths without the law's preference")
+    parser.add_argument("--start", choices=("product", "widest"), default="product",
+                        help="each path's start configuration: the product's IK (default), or the widest-margin IK "
+                        "solution of its start pose (a what-if)")  # fmt: skip
+    parser.add_argument("--placement", type=placement_arg, action="append",
+                        help="AZ,D,H,YAW: evaluate this placement too (repeatable)")  # fmt: skip
+    parser.add_argument("--only", action="store_true", help="no grid or refinement: the current and --placement ones")
     parser.add_argument("--quick", action="store_true", help="a small grid, 1 search seed, 2 final seeds (a check)")
     parser.add_argument("--json", type=Path, help="write every evaluated placement and the final table here")
     args = parser.parse_args(argv)
@@ -426,7 +465,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     length = float(profile["upper_arm_length_m"])
     current = Placement.from_profile(profile["R_base_shoulder"], profile["p_base_shoulder_m"])
     robot = RobotModel()
-    follower = Follower(robot, not args.no_null_space)
+    follower = Follower(robot, not args.no_null_space, args.start)
     search_paths = explore_paths(args.search_seeds, args.duration, args.search_step)
     search_paths += exercise_paths(args.search_step)
     evaluated: dict[Placement, Figures] = {}
@@ -436,7 +475,7 @@ def main(argv: Sequence[str] | None = None) -> int:
             evaluated[p] = evaluate(follower, p, search_paths, length)
         return evaluated[p]
 
-    candidates = [p for p in grid(args) if p.within_bounds()]
+    candidates = [] if args.only else [p for p in grid(args) if p.within_bounds()]
     print(f"grid: {len(candidates)} placements x {len(search_paths)} paths (explore seeds {args.search_seeds}, "
           f"every exercise), step {args.search_step} s", file=sys.stderr)  # fmt: skip
     t0 = time.perf_counter()
@@ -445,7 +484,9 @@ def main(argv: Sequence[str] | None = None) -> int:
         print(f"  [{k}/{len(candidates) + 1}] {p.label()}  score {f.score:5.1f}  clear {100 * f.clear:5.1f} %  "
               f"unreached {100 * f.unreached:4.1f} %  wrist near {100 * f.wrist_near:4.1f} %  "
               f"({time.perf_counter() - t0:.0f} s)", file=sys.stderr, flush=True)  # fmt: skip
-    best = sorted(evaluated, key=lambda p: -evaluated[p].score)[: args.refine]
+    for p in args.placement or []:
+        evaluate_one(p)
+    best = [] if args.only else sorted(evaluated, key=lambda p: -evaluated[p].score)[: args.refine]
     for k, start in enumerate(best, 1):
         print(f"refine {k}/{len(best)} from {start.label()} (score {evaluated[start].score:.1f})", file=sys.stderr)
         p = refine(evaluate_one, start, args.max_evals)
@@ -470,7 +511,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         moved = min(evaluate_one(x).score for x in neighbours(p))
         ex, er = evaluate(follower, p, final_explore, length), evaluate(follower, p, final_exercise, length)
         rows.append(Row(name, p, ex, er, rom_reach(robot, p, length, args.rom_steps), evaluate_one(p).score, moved))
-    print(f"\n{'with' if follower.null_space else 'without'} the null-space law's preference, step {args.step} s, "
+    print(f"\n{'with' if follower.null_space else 'without'} the null-space law's preference, start {args.start}, "
+          f"step {args.step} s, "
           f"explore seeds {args.explore_seeds[0]}-{args.explore_seeds[-1]} x {args.duration:g} s; "
           f"{len(evaluated)} placements evaluated in {time.perf_counter() - t0:.0f} s\n")  # fmt: skip
     print(table(rows))
