@@ -302,11 +302,32 @@ MUTANTS: tuple[Mutant, ...] = (
     Mutant(
         "null-space-unprojected",
         "controller/control/null_space.py",
-        "        tau = dynamically_consistent_projection(tau0, J, self.dynamics.mass_inverse(q), c.mobility_min, "
-        "c.damping_max)",
+        "        tau = _project(tau0, J, JMinv, Lam)",
         "        tau = tau0.copy()",
         ("tests/test_control_null_space.py::test_the_null_space_torque_does_no_work_in_task_space",),
         "the posture, limit and alignment torques act in the null space only: unprojected, the patient feels them",
+    ),
+    Mutant(
+        "friction-term-dropped",
+        "controller/control/null_space.py",
+        "            tau_friction = _friction_reaction(dq, J, JMinv, Lam, c)[0]",
+        "            tau_friction = np.zeros(N_JOINTS)",
+        (
+            "tests/test_control_null_space.py::test_the_friction_term_cancels_the_task_acceleration_of_the_self_motions_friction",
+            "tests/test_control_null_space.py::test_with_the_friction_term_the_self_motion_leaves_the_passive_arm_where_it_is",
+        ),
+        "the joints' friction against the elbow's self-motion would push the patient's arm (12 mm in 1 s measured)",
+    ),
+    Mutant(
+        "friction-term-sign",
+        "controller/control/null_space.py",
+        "    return J.T @ (Lam @ (JMinv @ tau_f)), dq_n",
+        "    return -(J.T @ (Lam @ (JMinv @ tau_f))), dq_n",
+        (
+            "tests/test_control_null_space.py::test_the_friction_term_cancels_the_task_acceleration_of_the_self_motions_friction",
+            "tests/test_control_null_space.py::test_with_the_friction_term_the_self_motion_leaves_the_passive_arm_where_it_is",
+        ),
+        "the friction term cancels the friction's push on the arm; with its sign reversed it doubles it",
     ),
     Mutant(
         "null-space-uncapped",

@@ -21,8 +21,8 @@ its rated speed with joint 5 at its limit in the `explore` scenario). Every tick
 - the projector is Khatib's dynamically consistent one: J M^-1 N^T = 0, so tau_ns gives the arm frame no
   acceleration and the patient in the brace feels none of it. The static projector I - J^T (J^+)^T only rules out
   a force at rest: its torque still accelerates the arm frame through the robot's inertia, felt as a push
-  whenever the posture or the damping acts. Cost: M^-1 (Pinocchio, about 2 us) and a 6x6 eigendecomposition,
-  twice (tau_friction needs them too);
+  whenever the posture or the damping acts. Cost: M^-1 (Pinocchio, about 3 us) and one 6x6 eigendecomposition
+  (LAPACK's dsyev, about 3 us), shared with tau_friction;
 - near a task singularity Lambda is inverted with damping: the eigenvalues mu of J M^-1 J^T (inverse effective
   masses, 1/kg and 1/(kg m^2)) become mu / (mu^2 + lambda^2), lambda^2 = lambda_max^2 (1 - (mu_min / eps)^2)
   when mu_min < eps and 0 otherwise, so the projector is exact away from singularities and bounded at them;
@@ -53,6 +53,7 @@ from typing import Annotated, NamedTuple, Protocol
 
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, model_validator
+from scipy.linalg import lapack
 
 from controller.errors import ControllerError
 from controller.robot.description import JOINT_DAMPING, JOINT_FRICTION, N_JOINTS, Q_LOWER, Q_UPPER
@@ -175,10 +176,20 @@ def alignment_torque(q: np.ndarray, margin: float, k: float) -> np.ndarray:
     return tau
 
 
+def _symmetric_eigen(A: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(eigenvalues ascending, eigenvectors as columns) of the symmetric A, by LAPACK's dsyev through SciPy:
+    the same routine family as np.linalg.eigh, at under half its cost for a 6x6 (2.8 against 6.8 us measured),
+    which matters every tick of a 1 kHz loop."""
+    mu, U, info = lapack.dsyev(A)
+    if info != 0:
+        raise NullSpaceError(f"the eigendecomposition of J M^-1 J^T failed (LAPACK dsyev info {info})")
+    return mu, U
+
+
 def task_inertia(JMinv: np.ndarray, J: np.ndarray, mobility_min: float, damping_max: float) -> np.ndarray:
     """(6, 6) Lambda, the damped inverse of J M^-1 J^T (module docstring) from JMinv = J M^-1 (6, n) and J (6, n):
     the exact inverse while every eigenvalue of J M^-1 J^T is >= mobility_min."""
-    mu, U = np.linalg.eigh(JMinv @ J.T)  # ascending
+    mu, U = _symmetric_eigen(JMinv @ J.T)  # ascending
     mu_min = float(mu[0])
     lam2 = damping_max**2 * (1.0 - (mu_min / mobility_min) ** 2) if mu_min < mobility_min else 0.0
     inv_mu = mu / (mu * mu + lam2) if lam2 > 0.0 else 1.0 / mu
@@ -191,7 +202,12 @@ def dynamically_consistent_projection(
     """N^T tau0 = tau0 - J^T Lambda J M^-1 tau0 (n,), Lambda the damped inverse of J M^-1 J^T (module
     docstring). Exact (J M^-1 N^T tau0 = 0 to rounding) while every eigenvalue of J M^-1 J^T is >= mobility_min."""
     JMinv = J @ Minv  # (6, n)
-    return tau0 - J.T @ (task_inertia(JMinv, J, mobility_min, damping_max) @ (JMinv @ tau0))
+    return _project(tau0, J, JMinv, task_inertia(JMinv, J, mobility_min, damping_max))
+
+
+def _project(tau0: np.ndarray, J: np.ndarray, JMinv: np.ndarray, Lam: np.ndarray) -> np.ndarray:
+    """N^T tau0 from J, J M^-1 and Lambda (dynamically_consistent_projection with them computed once a tick)."""
+    return tau0 - J.T @ (Lam @ (JMinv @ tau0))
 
 
 def friction_reaction_torque(
@@ -200,12 +216,27 @@ def friction_reaction_torque(
     """(tau_friction (n,) Nm, dq_n (n,) rad/s): J^T Lambda J M^-1 tau_f(dq_n), the torque whose task-space
     acceleration cancels that of the joints' friction -tau_f(dq_n) against the self-motion dq_n = N dq
     (module docstring), and dq_n. Not capped (the controller caps it)."""
-    c = config
     JMinv = J @ Minv  # (6, n)
-    Lam = task_inertia(JMinv, J, c.mobility_min, c.damping_max)
+    return _friction_reaction(dq, J, JMinv, task_inertia(JMinv, J, config.mobility_min, config.damping_max), config)
+
+
+def _friction_reaction(
+    dq: np.ndarray, J: np.ndarray, JMinv: np.ndarray, Lam: np.ndarray, config: NullSpaceConfig
+) -> tuple[np.ndarray, np.ndarray]:
+    """friction_reaction_torque from J, J M^-1 and Lambda computed once a tick."""
+    c = config
     dq_n = dq - JMinv.T @ (Lam @ (J @ dq))  # M^-1 J^T Lambda J dq, Minv symmetric
     tau_f = c.friction_viscous_nm_s_rad * dq_n + c.friction_coulomb_nm * np.tanh(dq_n / c.friction_speed_rad_s)
     return J.T @ (Lam @ (JMinv @ tau_f)), dq_n
+
+
+def _manipulability(J: np.ndarray) -> float:
+    """w = sqrt(det(J J^T)) from the Cholesky factor of J J^T (LAPACK's dpotrf: 0.5 against np.linalg.det's
+    3.5 us); 0 where J J^T is not positive definite (J has lost rank: w is 0 there, or below rounding)."""
+    L, info = lapack.dpotrf(J @ J.T)
+    if info != 0:
+        return 0.0
+    return float(L.diagonal().prod())
 
 
 class NullSpaceController:
@@ -221,6 +252,7 @@ class NullSpaceController:
         self.alignment_margin = math.radians(c.alignment_margin_deg)
         self._configured = None if c.posture_deg is None else np.radians(np.array(c.posture_deg, dtype=float))
         self._posture: np.ndarray | None = self._configured
+        self._cancels_friction = c.friction_viscous_nm_s_rad > 0.0 or c.friction_coulomb_nm > 0.0
 
     @property
     def posture(self) -> np.ndarray | None:
@@ -244,12 +276,17 @@ class NullSpaceController:
         tau0 = c.stiffness_nm_rad * (self._posture - q) - c.damping_nm_s_rad * dq
         tau0 += joint_limit_torque(q, Q_LOWER, Q_UPPER, self.margin, c.limit_stiffness_nm_rad)
         tau0 += alignment_torque(q, self.alignment_margin, c.alignment_stiffness_nm_rad)
-        w = math.sqrt(max(float(np.linalg.det(J @ J.T)), 0.0))
+        w = _manipulability(J)
         if w < c.manipulability_min:  # the gradient (about 30 us) only where the potential acts
             w, grad_ln_w = log_manipulability_gradient(J)
             tau0 += c.manipulability_gain_nm * math.log(c.manipulability_min / max(w, 1e-12)) * grad_ln_w
-        tau = dynamically_consistent_projection(tau0, J, self.dynamics.mass_inverse(q), c.mobility_min, c.damping_max)
-        tau_friction, _ = friction_reaction_torque(dq, J, self.dynamics.mass_inverse(q), c)
+        JMinv = J @ self.dynamics.mass_inverse(q)  # M^-1, J M^-1 and Lambda once a tick, for both torques
+        Lam = task_inertia(JMinv, J, c.mobility_min, c.damping_max)
+        tau = _project(tau0, J, JMinv, Lam)
+        if self._cancels_friction:
+            tau_friction = _friction_reaction(dq, J, JMinv, Lam, c)[0]
+        else:  # no friction configured (towards a real robot, by default): the term is zero, skip its cost
+            tau_friction = np.zeros(N_JOINTS)
         peak, peak_friction = float(np.abs(tau).max()), float(np.abs(tau_friction).max())
         if not (math.isfinite(peak) and math.isfinite(peak_friction)):
             raise NullSpaceError(f"null-space torque not finite at q = {q.tolist()} rad")
