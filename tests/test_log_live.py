@@ -31,7 +31,8 @@ from websockets.exceptions import ConnectionClosed, InvalidStatus
 from websockets.sync.client import ClientConnection, connect
 from websockets.sync.connection import Connection
 
-from controller.control.log_live import SUBPROTOCOL
+from controller.control.log_live import SUBPROTOCOL, ChannelSpec, LiveServer
+from controller.control.log_writer import LogWriter
 from controller.logs import open_log
 
 SCENE: dict[str, type[Message]] = {"/tf": FrameTransforms, "/arm/actual": PoseInFrame, "/scene/arm": SceneUpdate,
@@ -74,10 +75,10 @@ class FoxgloveClient:
         assert info["op"] == "serverInfo", info
         self.channels: dict[int, dict[str, Any]] = {}
         while not self.channels:
-            self._handle(ws.recv(timeout=10))
+            self.handle(ws.recv(timeout=10))
         self.subscriptions: dict[int, str] = {}
 
-    def _handle(self, message: str | bytes) -> tuple[str, int, bytes] | None:
+    def handle(self, message: str | bytes) -> tuple[str, int, bytes] | None:
         if isinstance(message, str):
             op = json.loads(message)
             if op["op"] == "advertise":
@@ -100,7 +101,7 @@ class FoxgloveClient:
         deadline = time.monotonic() + timeout_s
         while not until(got):
             assert time.monotonic() < deadline, {t: len(m) for t, m in got.items()}
-            item = self._handle(self.ws.recv(timeout=max(0.1, deadline - time.monotonic())))
+            item = self.handle(self.ws.recv(timeout=max(0.1, deadline - time.monotonic())))
             if item is not None:
                 got.setdefault(item[0], []).append(item[1:])
         return got
@@ -245,9 +246,10 @@ def test_a_client_that_stalls_or_drops_does_not_touch_the_session_or_its_log(tmp
         while stalled.connect_ex(("127.0.0.1", port)) != 0:
             assert time.monotonic() < deadline
             time.sleep(0.1)
+        connected = time.monotonic()  # the writer is up: the loop has run for a second at most
         # max_queue 1: websockets stops reading the socket after one frame, and this client never reads
         with connect(f"ws://127.0.0.1:{port}", sock=stalled, subprotocols=[SUBPROTOCOL], max_queue=1,  # type: ignore[list-item]
-                     max_size=None, open_timeout=10) as never_reads:  # fmt: skip
+                     max_size=None, open_timeout=10, close_timeout=0.5) as never_reads:  # fmt: skip
             FoxgloveClient(never_reads).subscribe()
             time.sleep(1.5)  # the loop runs on, and the stalled client's queue fills
             dropping = connect_when_up(f"ws://127.0.0.1:{port}")
@@ -260,6 +262,8 @@ def test_a_client_that_stalls_or_drops_does_not_touch_the_session_or_its_log(tmp
                 got = reader.receive(lambda g: len(g.get("/tf", [])) >= 5 and len(g.get("/joint_state", [])) >= 50)
             assert proc.poll() is None, "the session ended early"
             out = finished(proc)  # with the stalled client still connected
+            # its 5 s, the hold, and the live server's stop bounded (log_live.STOP_S), not waiting for the client
+            assert time.monotonic() - connected < 15.0  # (waited for, it took 50 s)
     finally:
         if proc.poll() is None:
             proc.kill()
@@ -272,6 +276,51 @@ def test_a_client_that_stalls_or_drops_does_not_touch_the_session_or_its_log(tmp
     assert opened.topics["/joint_state"].messages == ticks  # every tick logged
     events = opened.table("/events")
     assert not [r for r in events["reason"] if "Foxglove" in r], "the live server never stopped"
+
+
+def test_a_late_subscriber_gets_the_latest_robot_and_sphere_at_their_log_time() -> None:
+    spec = ChannelSpec("protobuf", "foxglove.SceneUpdate", "protobuf", b"")
+    live = LiveServer(0)
+    port = live.start({"/scene/robot": spec, "/scene/strain_sphere": spec, "/events": spec})
+    try:
+        live.publish("/scene/robot", 10, b"robot")  # drawn once, before anyone is connected
+        live.publish("/scene/strain_sphere", 20, b"sphere, first")
+        live.publish("/scene/strain_sphere", 30, b"sphere, now")
+        with connect_when_up(f"ws://127.0.0.1:{port}") as ws:
+            client = FoxgloveClient(ws)
+            client.subscribe()
+            got: dict[str, list] = {}
+            deadline, t_ns = time.monotonic() + 10, 40
+            while not (got.get("/scene/robot") and got.get("/scene/strain_sphere")):
+                assert time.monotonic() < deadline, got
+                live.publish("/events", t_ns, b"event")  # the writer's next message carries the latched ones along
+                t_ns += 1
+                try:
+                    item = client.handle(ws.recv(timeout=0.05))
+                except TimeoutError:
+                    continue
+                if item is not None:
+                    got.setdefault(item[0], []).append(item[1:])
+        assert got["/scene/robot"] == [(10, b"robot")]
+        assert got["/scene/strain_sphere"][-1] == (30, b"sphere, now")
+    finally:
+        live.stop()
+
+
+def test_a_live_server_that_cannot_start_leaves_the_log_whole(tmp_path: Path) -> None:
+    taken = socket.socket()
+    taken.bind(("127.0.0.1", 0))
+    taken.listen()
+    path = tmp_path / "taken.mcap"
+    with open(path, "wb") as f, taken:
+        writer = LogWriter(f, None, None, None, 0.25, 0, live=LiveServer(taken.getsockname()[1]))  # type: ignore[arg-type]
+        writer.start({"profile": "test"}, {}, 1_000)
+        writer.frame("w", "/events", 2_000, {"kind": "start", "state": "running", "reason": "test", "detail": ""})
+        writer.finish()
+    log = open_log(path)
+    assert log.complete
+    reasons = list(log.table("/events")["reason"])
+    assert reasons[-1] == "test" and "Address already in use" in reasons[0], reasons
 
 
 def test_off_by_default_the_session_listens_on_no_port(tmp_path: Path) -> None:
@@ -300,10 +349,15 @@ def live_server(tmp_path_factory: pytest.TempPathFactory) -> Iterator[ServerProc
     proc.stop()
 
 
-def refused_with(url: str, **kwargs: Any) -> int:
+def refusal(url: str, **kwargs: Any) -> Any:
+    """The HTTP answer that refused the upgrade."""
     with pytest.raises(InvalidStatus) as refused:
         connect(url, subprotocols=[SUBPROTOCOL], open_timeout=10, **kwargs)  # type: ignore[list-item]
-    return int(refused.value.response.status_code)
+    return refused.value.response
+
+
+def refused_with(url: str, **kwargs: Any) -> int:
+    return int(refusal(url, **kwargs).status_code)
 
 
 def test_through_the_proxy_with_the_sessions_rules(live_server: ServerProcess) -> None:
@@ -320,7 +374,9 @@ def test_through_the_proxy_with_the_sessions_rules(live_server: ServerProcess) -
             port = config["foxglove_port"]
             base = live_server.url.replace("http://", "ws://") + "/api/sessions"
             url = f"{base}/{sid}/foxglove"
-            assert refused_with(url) == 401  # no token
+            no_token = refusal(url)
+            assert no_token.status_code == 401 and "token" in json.loads(no_token.body)["detail"]
+            assert no_token.headers["x-content-type-options"] == "nosniff"  # the security headers, as on every answer
             assert refused_with(f"{url}?token=garbage") == 401
             with login(live_server.url, "livepat", "long-enough-password") as patient_client:
                 assert refused_with(f"{url}?token={token_of(patient_client)}") == 403  # another patient's session
@@ -333,28 +389,15 @@ def test_through_the_proxy_with_the_sessions_rules(live_server: ServerProcess) -
                 client.subscribe()
                 got = client.receive(has_scene)
             check_scene(got)
+            assert listening_addresses(port) == {LOOPBACK}  # the writer's own server, on loopback only
             with connect_when_up(url, additional_headers={"Authorization": f"Bearer {token}"}) as ws:  # a script
-                assert FoxgloveClient(ws).channels
-            deadline = time.monotonic() + 30
-            while listening_addresses(port) != {LOOPBACK}:  # the writer's own server, on loopback only
-                assert time.monotonic() < deadline
-                time.sleep(0.2)
+                script = FoxgloveClient(ws)
+                script.subscribe(["/joint_state"])
+                script.receive(lambda g: len(g.get("/joint_state", [])) >= 10)
+                assert api.post(f"/api/sessions/{sid}/stop").status_code == 200
+                with pytest.raises(ConnectionClosed):  # the relay closes with the session
+                    script.receive(lambda g: False, timeout_s=30)
         finally:
             api.post(f"/api/sessions/{sid}/stop")
-        wait_status(api, sid, ("finished", "failed", "safe_state"))
-        assert refused_with(f"{url}?token={token}") == 409  # ended: its log, not live
-
-
-def test_a_closed_relay_ends_with_the_session(live_server: ServerProcess) -> None:
-    """The proxied socket closes when the session ends (its writer's server stops); no reconnect is let in."""
-    with login(live_server.url) as api:
-        sid = api.post("/api/sessions", json={**DEMO, "duration_s": 3.0}).json()["id"]
-        assert api.post(f"/api/sessions/{sid}/start").status_code == 200
-        url = live_server.url.replace("http://", "ws://") + f"/api/sessions/{sid}/foxglove?token={token_of(api)}"
-        wait_status(api, sid, ("running",))
-        with connect_when_up(url) as ws:
-            client = FoxgloveClient(ws)
-            client.subscribe(["/joint_state"])
-            with pytest.raises(ConnectionClosed):
-                client.receive(lambda g: False, timeout_s=30)
         wait_status(api, sid, ("finished",))
+        assert refused_with(f"{url}?token={token}") == 409  # ended: its log, not live

@@ -58,19 +58,20 @@ def csp_for(path: str) -> str:
 
 
 class SecurityHeaders:
-    """ASGI middleware: the headers above on every HTTP response (those the app set itself are kept)."""
+    """ASGI middleware: the headers above on every HTTP response, and on the HTTP answer that refuses a WebSocket
+    upgrade (app.api.socket_relay.deny); those the app set itself are kept."""
 
     def __init__(self, app: ASGIApp) -> None:
         self.app = app
 
     async def __call__(self, scope: Scope, receive: Receive, send: Send) -> None:
-        if scope["type"] != "http":
+        if scope["type"] not in ("http", "websocket"):
             await self.app(scope, receive, send)
             return
         extra = [*COMMON, (b"content-security-policy", csp_for(scope["path"]).encode())]
 
         async def with_headers(message: Message) -> None:
-            if message["type"] == "http.response.start":
+            if message["type"] in ("http.response.start", "websocket.http.response.start"):
                 headers = list(message.get("headers", []))
                 present = {bytes(name).lower() for name, _ in headers}
                 headers += [(name, value) for name, value in extra if name not in present]

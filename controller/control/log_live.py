@@ -9,14 +9,18 @@ server's authenticated proxy (app/api/routes/foxglove_proxy.py); docs/logs.md#li
 
 What a client cannot stall: the SDK queues each client's messages in its own threads and drops the oldest when a
 client's queue (BACKLOG_MESSAGES) is full, so `publish` never waits for a client; a channel no client subscribes
-to costs one check. The scene's topics drawn only now and then (the robot once, the strain sphere when it changes:
-LATCHED_TOPICS) are sent again, their latest message, when a client subscribes to them, so a client that connects
-mid-session sees the whole scene. A fault here stops only the live server (LiveServerError, said in the log's
+to costs one check. The server's stop waits for its clients to close, and a client that does not read would
+hold it: `stop` waits STOP_S at most, after the log is closed (log_writer ends its process then).
+
+The scene's topics drawn only now and then (the robot once, the strain sphere when it changes: LATCHED_TOPICS)
+are sent again, their latest message, when a client subscribes to them, so a client that connects mid-session
+sees the whole scene. A fault here stops only the live server (LiveServerError, said in the log's
 events by the writer); the session and its log go on.
 """
 
 from __future__ import annotations
 
+import threading
 from collections.abc import Mapping
 from typing import NamedTuple
 
@@ -27,9 +31,10 @@ from controller.errors import ControllerError
 
 HOST = "127.0.0.1"  # loopback only: the network reaches it through the server's proxy
 SUBPROTOCOL = "foxglove.sdk.v1"  # the WebSocket subprotocol foxglove-sdk's server speaks
-BACKLOG_MESSAGES = 4096  # per client, the oldest dropped past it (about 0.3 s of every topic at 500 Hz)
+BACKLOG_MESSAGES = 4096  # per client, the oldest dropped past it (0.8 s of every topic at 500 Hz: 10 a tick)
 LATCHED_TOPICS = frozenset({"/scene/robot", "/scene/strain_sphere"})  # sent again to each new subscriber
 TIME_STEP_NS = 50_000_000  # the session's clock is broadcast (Foxglove's Time capability) this often, log time
+STOP_S = 1.0  # the server's stop waits for its clients to close; one that stalls is not waited for longer
 
 
 class LiveServerError(ControllerError):
@@ -112,11 +117,17 @@ class LiveServer:
             self._server.broadcast_time(t_ns)
             self._time_sent_ns = t_ns
 
-    def stop(self) -> None:
-        """Close the channels and the server (its clients are disconnected). Idempotent."""
+    def stop(self, timeout_s: float = STOP_S) -> bool:
+        """Close the channels and the server (its clients are disconnected). Idempotent. False if the server had
+        not stopped within timeout_s (a client that does not read blocks its close): it then stops in the
+        background, or with the process."""
         server, self._server = self._server, None
         for channel in self._channels.values():
             channel.close()
         self._channels.clear()
-        if server is not None:
-            server.stop()
+        if server is None:
+            return True
+        stopping = threading.Thread(target=server.stop, name="cuffguard-live-stop", daemon=True)
+        stopping.start()
+        stopping.join(timeout_s)
+        return not stopping.is_alive()

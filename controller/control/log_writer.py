@@ -14,8 +14,9 @@ arm poses are always written, every tick. The dropped frames are counted in the 
 
 Live (off by default): with a `live` server (controller.control.log_live), every message written to the log
 also goes, with the same topic, schema and bytes, to foxglove-sdk's WebSocket server in this process, for
-Foxglove's app (through the session server's authenticated proxy). A live server that cannot start or publish
-stops with a warning event saying why; the log and the session go on.
+Foxglove's app (through the session server's authenticated proxy), except while the writer is behind (the same
+SCENE_MAX_LAG_S rule): then the log alone is written, and the live view skips those ticks (`live_skipped`). A live
+server that cannot start or publish stops with a warning event saying why; the log and the session go on.
 
 A full disk ends the session in the safe state, never silently (issue 12):
 - Before each flush the writer checks the free space of the log's file system. Below `reserve_bytes` (room for
@@ -44,7 +45,7 @@ import msgspec
 from mcap.writer import CompressionType, Writer
 from mcap_protobuf.schema import build_file_descriptor_set
 
-from controller.control.log_live import ChannelSpec, LiveServer
+from controller.control.log_live import ChannelSpec, LiveServer, LiveServerError
 from controller.control.log_precision import rounded
 from controller.control.log_scene import SCENE_CHANNELS, SceneBuilder
 from controller.control.messages import CHANNELS
@@ -105,6 +106,9 @@ class LogWriter:
         self.scene_frames_dropped = 0  # scene frames (SCENE_HZ) dropped because the writer was behind
         self._dropped_said = 0  # of those, already counted in a warning event
         self.live = live
+        self.behind = False  # the frame being written is more than max_lag_ns older than the newest read
+        self.live_skipped = 0  # messages not sent live because the writer was behind
+        self._live_stopped = True  # stop_live: the live server is stopped (or never ran)
 
     def start(self, metadata: Mapping[str, str], attachments: Mapping[str, tuple[str, bytes]], start_ns: int) -> None:
         self.mcap.start(profile="", library="cuffguard")
@@ -153,9 +157,12 @@ class LogWriter:
         return specs
 
     def _add(self, topic: str, t_ns: int, data: bytes) -> None:
-        """One message into the log (and to the live server)."""
+        """One message into the log, and to the live server unless the writer is behind (the log goes first)."""
         self.mcap.add_message(self.channels[topic], t_ns, data, t_ns)
         if self.live is not None:
+            if self.behind:
+                self.live_skipped += 1
+                return
             try:
                 self.live.publish(topic, t_ns, data)
             except Exception as exc:
@@ -167,7 +174,7 @@ class LogWriter:
         if live is not None:
             with contextlib.suppress(Exception):
                 live.stop()
-        reason = f"the live Foxglove server stopped: {exc}"
+        reason = str(exc) if isinstance(exc, LiveServerError) else f"the live Foxglove server stopped: {exc!r}"
         print(f"cuffguard: {reason} (the session and its log go on)", file=sys.stderr, flush=True)
         event = {"kind": "warning", "state": "", "reason": reason, "detail": "the session and its log go on"}
         self.mcap.add_message(self.channels["/events"], t_ns, self.encode(event), t_ns)
@@ -192,6 +199,7 @@ class LogWriter:
             )
 
     def frame(self, kind: str, name: str, t_ns: int, body: Any) -> None:
+        self.behind = self.newest_ns is not None and self.newest_ns - t_ns > self.max_lag_ns
         if self.events_only:
             if kind == "w" and name == "/events":
                 self._add(name, t_ns, self.encode(body))
@@ -206,7 +214,7 @@ class LogWriter:
                         message = {**message, "threshold": self.threshold}
                     self._add(topic, t_ns, self.encode(self.round(topic, message)))
             if self.scene is not None:  # behind: the state first, the drawings later (module docstring)
-                self._scene(t_ns, body, draw=self.newest_ns is None or self.newest_ns - t_ns <= self.max_lag_ns)
+                self._scene(t_ns, body, draw=not self.behind)
         elif kind == "w":
             self._add(name, t_ns, self.encode(self.round(name, body)))
         elif kind == "a":
@@ -274,18 +282,23 @@ class LogWriter:
         return dict(zones)
 
     def finish(self) -> None:
+        """The log closed (summary, footer), then the live server stopped."""
         if not self.events_only and self.last_flush is not None:
             self._say_dropped(self.last_flush)
-        self.stop_live()
         self.mcap.finish()
         self.f.flush()
+        self.stop_live()
 
-    def stop_live(self) -> None:
-        """The live server stopped (its clients disconnected); the log is not affected. Idempotent."""
+    def stop_live(self) -> bool:
+        """The live server stopped (its clients disconnected); the log is not affected. Idempotent. False if it
+        had not stopped within log_live.STOP_S (a client that does not read)."""
         live, self.live = self.live, None
         if live is not None:
-            with contextlib.suppress(Exception):
-                live.stop()
+            try:
+                self._live_stopped = live.stop()
+            except Exception:
+                self._live_stopped = False
+        return self._live_stopped
 
 
 def writer_main(
@@ -345,7 +358,6 @@ def writer_main(
         except OSError as exc:
             log.failed = True
             log.fail(f"the session log cannot be written: {exc.strerror or exc}")
-    log.stop_live()
     if not log.failed:
         try:
             log.finish()
@@ -357,4 +369,9 @@ def writer_main(
     if log.failed:
         with contextlib.suppress(OSError):
             os.truncate(path, log.good_offset)  # back to the last complete chunk: every record before it reads
+    if not log.stop_live():
+        # a live client that does not read holds the server's stop (and foxglove-sdk's exit handler): the log is
+        # closed, so end now rather than make the session wait for that client
+        os._exit(1 if log.failed else 0)
+    if log.failed:
         raise SystemExit(1)
