@@ -1,4 +1,4 @@
-"""Pause and stop never wait for a worker of the shared thread pool (where logins, the store and every `def`
+"""Pause, resume and stop never wait for a worker of the shared thread pool (where logins, the store and every `def`
 route run): the app in this process, with that pool's only worker held, still answers them. And the password
 pool runs at most its workers' hashes at once, refusing (429) beyond its queue."""
 
@@ -48,7 +48,7 @@ async def _held_shared_pool(tmp: Path) -> dict[str, int]:
             holder = asyncio.ensure_future(anyio.to_thread.run_sync(release.wait))  # the pool's only worker
             await asyncio.sleep(0.1)
             try:
-                for name in ("pause", "stop"):  # no such session: the lane's own checks answer 404
+                for name in ("pause", "resume", "stop"):  # no such session: the lane's own checks answer 404
                     answer = await asyncio.wait_for(client.post(f"/api/sessions/999/{name}", headers=headers), 30)
                     codes[name] = answer.status_code
                 no_token = await asyncio.wait_for(client.post("/api/sessions/999/stop"), 30)
@@ -61,8 +61,9 @@ async def _held_shared_pool(tmp: Path) -> dict[str, int]:
     return codes
 
 
-def test_pause_and_stop_are_answered_with_the_shared_pool_held(tmp_path: Path) -> None:
-    assert _in_a_thread(lambda: _held_shared_pool(tmp_path)) == {"pause": 404, "stop": 404, "no token": 401, "held": 1}
+def test_the_session_commands_are_answered_with_the_shared_pool_held(tmp_path: Path) -> None:
+    codes = _in_a_thread(lambda: _held_shared_pool(tmp_path))
+    assert codes == {"pause": 404, "resume": 404, "stop": 404, "no token": 401, "held": 1}
 
 
 def test_the_password_pool_bounds_concurrent_hashes_and_its_queue() -> None:

@@ -1,6 +1,6 @@
 """Sessions: create, list, read, and run them (start, pause, resume, stop, a new threshold). The supervisor
-(app/sessions/supervisor.py) runs each as its own control process. Pause and stop are in
-app/api/routes/session_safety.py (the safety lane)."""
+(app/sessions/supervisor.py) runs each as its own control process. Pause, resume and stop
+are in app/api/routes/session_safety.py (the safety lane)."""
 
 from __future__ import annotations
 
@@ -15,7 +15,6 @@ from app.models.sessions import SessionCreate, SessionPublic
 from app.models.threshold import ThresholdBase
 from app.store import sessions
 from app.store.tables import SessionRecord, User
-from controller.control.commands import Command
 
 router = APIRouter(prefix="/api/sessions", tags=["sessions"])
 
@@ -77,18 +76,6 @@ def start_session(session_id: SessionId, _: SessionOperator, context: ContextDep
     row = sessions.get_session(db, session_id)
     context.supervisor.launch(db, row)
     return sessions.to_public(row)
-
-
-def _command(session_id: int, command: Command, context: ContextDep, db: DbDep) -> SessionPublic:
-    row = sessions.get_session(db, session_id)
-    context.supervisor.command(db, row, command)
-    return sessions.to_public(row)
-
-
-@router.post("/{session_id}/resume", response_model=SessionPublic, responses={409: {"description": "not paused"}})
-def resume_session(session_id: SessionId, _: SessionOperator, context: ContextDep, db: DbDep) -> SessionPublic:
-    """Back to patient-led motion."""
-    return _command(session_id, Command.RESUME, context, db)
 
 
 @router.put("/{session_id}/threshold", response_model=SessionPublic, responses={409: {"description": "not active"}})
