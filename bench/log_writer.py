@@ -14,7 +14,8 @@ With --live, every frame is handed to the writer at its log time (real time, as 
 cases more: the log served live to Foxglove (controller.control.log_live) with no client, and with one client in
 another process that subscribes to every topic and reads all it gets over loopback. The SDK sends from its own
 threads in the writer's process: their CPU is in "total us" (the process's CPU time over the session, per tick),
-not in the per-frame figures.
+and in the per-frame figures while they run beside a frame; "thread us" is the writer's own thread alone (what
+competes with its Python work for the GIL; the SDK's threads do not hold it).
 Prints, per case, the median over runs of: CPU per tick (mean over the session's ticks), the median tick, its 99th
 percentile, and the writer's start (schemas, attachments, the scene's robot model: cheap here, where this process
 has built the model before; the writer process builds it once, at its start, before the loop's first tick).
@@ -85,9 +86,11 @@ def _client(port: int, report: Connection) -> None:
     report.send((messages, received))
 
 
-def _run(rec: _Recorder, case: str, paced: bool = False) -> tuple[np.ndarray, float, float, tuple[int, int]]:
-    """CPU us of each tick frame (n,), of the writer's start (us), the process's CPU per tick over the session
-    (us, every thread), and what a live client received (messages, bytes)."""
+def _run(
+    rec: _Recorder, case: str, paced: bool = False
+) -> tuple[np.ndarray, float, tuple[float, float], tuple[int, int]]:
+    """CPU us of each tick frame (n,), of the writer's start (us), the process's and the writer thread's CPU per
+    tick over the session (us), and what a live client received (messages, bytes)."""
     scene = None if case == "no scene" else copy.deepcopy(rec.scene)
     status: Any = _NullStatus()
     live = LiveServer(0) if case.startswith("live") else None
@@ -107,7 +110,7 @@ def _run(rec: _Recorder, case: str, paced: bool = False) -> tuple[np.ndarray, fl
         time.sleep(0.2)  # the server has the subscriptions
     ticks = []
     first_ns = rec.frames[0][2]
-    wall0, cpu0 = time.monotonic_ns(), clock()
+    wall0, cpu0, thread0 = time.monotonic_ns(), clock(), time.thread_time_ns()
     for kind, name, t_ns, body in rec.frames:
         if paced:  # at the frame's log time, as the loop hands it over
             ahead_ns = (t_ns - first_ns) - (time.monotonic_ns() - wall0)
@@ -118,13 +121,14 @@ def _run(rec: _Recorder, case: str, paced: bool = False) -> tuple[np.ndarray, fl
         log.frame(kind, name, t_ns, body)
         if kind == "t":
             ticks.append(clock() - t0)
-    total_us = (clock() - cpu0) / 1e3 / max(1, len(ticks))
+    n = max(1, len(ticks))
+    per_tick_us = ((clock() - cpu0) / 1e3 / n, (time.thread_time_ns() - thread0) / 1e3 / n)
     log.finish()
     got = (0, 0)
     if client is not None:
         got = report.recv()
         client.join(10)
-    return np.asarray(ticks, dtype=float) / 1e3, start_us, total_us, got
+    return np.asarray(ticks, dtype=float) / 1e3, start_us, per_tick_us, got
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -138,7 +142,8 @@ def main(argv: list[str] | None = None) -> int:
     n_ticks = sum(1 for frame in rec.frames if frame[0] == "t")
     print(f"== the log writer's CPU time per tick, {args.scenario} {args.duration:g} s at 500 Hz ({n_ticks} ticks), "
           f"median of {args.runs} runs; a tick is 2000 us{'; in real time' if args.live else ''}")  # fmt: skip
-    print(f"{'case':16s} {'mean us':>8s} {'median us':>10s} {'p99 us':>8s} {'total us':>9s} {'start ms':>9s}")
+    print(f"{'case':16s} {'mean us':>8s} {'median us':>10s} {'p99 us':>8s} {'total us':>9s} {'thread us':>10s} "
+          f"{'start ms':>9s}")  # fmt: skip
     cases: tuple[str, ...] = ("keeping up", "behind", "no scene")
     if args.live:
         cases = ("keeping up", "no scene", "live, no client", "live, a client")
@@ -146,15 +151,15 @@ def main(argv: list[str] | None = None) -> int:
     received: list[tuple[int, int]] = []
     for _ in range(args.runs):
         for case in cases:  # interleaved, so that the machine's load falls on every case alike
-            ticks, start_us, total_us, got = _run(rec, case, paced=args.live)
+            ticks, start_us, (total_us, thread_us), got = _run(rec, case, paced=args.live)
             results[case].append((float(ticks.mean()), float(np.median(ticks)), float(np.percentile(ticks, 99)),
-                                  total_us, start_us))  # fmt: skip
+                                  total_us, thread_us, start_us))  # fmt: skip
             if case == "live, a client":
                 received.append(got)
-    medians = {c: [statistics.median(r[i] for r in results[c]) for i in range(5)] for c in cases}
+    medians = {c: [statistics.median(r[i] for r in results[c]) for i in range(6)] for c in cases}
     for case in cases:
-        mean, median, p99, total, start = medians[case]
-        print(f"{case:16s} {mean:8.0f} {median:10.0f} {p99:8.0f} {total:9.0f} {start / 1e3:9.1f}")
+        mean, median, p99, total, thread, start = medians[case]
+        print(f"{case:16s} {mean:8.0f} {median:10.0f} {p99:8.0f} {total:9.0f} {thread:10.0f} {start / 1e3:9.1f}")
     if args.live:
         up = medians["keeping up"][3]
         for case in ("live, no client", "live, a client"):

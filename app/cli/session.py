@@ -106,7 +106,9 @@ def cmd_session_run(args: argparse.Namespace) -> int:
     if config.log_path.exists():
         raise UsageError(f"{config.log_path} exists: a session log is never overwritten")
     if config.foxglove_port is not None:
-        print(f"live in Foxglove: ws://127.0.0.1:{config.foxglove_port} (loopback only; docs/logs.md)", flush=True)
+        url = f"ws://127.0.0.1:{config.foxglove_port}"
+        print(f"live in Foxglove: {url} (loopback only; docs/logs.md), in the web app: "
+              f"https://app.foxglove.dev/?ds=foxglove-websocket&ds.url={url}", flush=True)  # fmt: skip
     desc = f"{config.backend.label}, {config.mode}"
     bar = tqdm(total=round(config.duration_s, 1), unit="s", desc=desc, disable=args.quiet)
     state = {"shown": 0.0, "ticks": 0, "unsafe": 0}

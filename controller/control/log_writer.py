@@ -170,10 +170,7 @@ class LogWriter:
 
     def _live_failed(self, t_ns: int, exc: Exception) -> None:
         """The live server stops, said in the log's events; the log and the session go on."""
-        live, self.live = self.live, None
-        if live is not None:
-            with contextlib.suppress(Exception):
-                live.stop()
+        self.stop_live()
         reason = str(exc) if isinstance(exc, LiveServerError) else f"the live Foxglove server stopped: {exc!r}"
         print(f"cuffguard: {reason} (the session and its log go on)", file=sys.stderr, flush=True)
         event = {"kind": "warning", "state": "", "reason": reason, "detail": "the session and its log go on"}
