@@ -22,12 +22,13 @@ from __future__ import annotations
 
 import threading
 from collections.abc import Mapping
-from typing import NamedTuple
-
-import foxglove
-from foxglove.websocket import Capability, ChannelView, Client, ServerListener
+from typing import TYPE_CHECKING, NamedTuple
 
 from controller.errors import ControllerError
+
+if TYPE_CHECKING:  # imported where a server is made (the writer process), not by the control process
+    import foxglove
+    import foxglove.websocket
 
 HOST = "127.0.0.1"  # loopback only: the network reaches it through the server's proxy
 SUBPROTOCOL = "foxglove.sdk.v1"  # the WebSocket subprotocol foxglove-sdk's server speaks
@@ -50,35 +51,42 @@ class ChannelSpec(NamedTuple):
     schema_data: bytes  # a JSON Schema, or a serialized FileDescriptorSet
 
 
-class _Resubscriptions(ServerListener):
-    """Notes the latched topics a client subscribed to (called on the SDK's threads; the writer reads the set)."""
+def _resubscriptions(due: set[str]) -> foxglove.websocket.ServerListener:
+    """A server listener that notes in `due` the latched topics a client subscribed to (called on the SDK's
+    threads; the writer takes them from the set: one set operation each, atomic under the GIL)."""
+    from foxglove.websocket import ChannelView, Client, ServerListener
 
-    def __init__(self) -> None:
-        self.due: set[str] = set()
+    class Resubscriptions(ServerListener):
+        def on_subscribe(self, client: Client, channel: ChannelView) -> None:
+            if channel.topic in LATCHED_TOPICS:
+                due.add(channel.topic)
 
-    def on_subscribe(self, client: Client, channel: ChannelView) -> None:
-        if channel.topic in LATCHED_TOPICS:
-            self.due.add(channel.topic)  # one set operation: atomic under the GIL
+    return Resubscriptions()
 
 
 class LiveServer:
     """foxglove-sdk's WebSocket server on 127.0.0.1:port, one channel per log topic. port 0: any free port."""
 
     def __init__(self, port: int, name: str = "cuffguard session") -> None:
+        import foxglove
+
         if not 0 <= port <= 65535:
             raise LiveServerError(f"the Foxglove port must be 0..65535, got {port}")
         self.requested_port = port
         self.name = name
         self.port: int | None = None  # bound, once started
         self._context = foxglove.Context()
-        self._channels: dict[str, foxglove.Channel] = {}
+        self._channels: dict[str, foxglove.Channel] = {}  # the SDK's, by topic
         self._latest: dict[str, tuple[int, bytes]] = {}  # latched topic -> (log time ns, message)
-        self._listener = _Resubscriptions()
+        self._due: set[str] = set()  # latched topics a client subscribed to since the last publish
         self._server: foxglove.WebSocketServer | None = None
         self._time_sent_ns: int | None = None
 
     def start(self, channels: Mapping[str, ChannelSpec]) -> int:
         """Advertise `channels` (topic -> spec) and listen; the bound port. LiveServerError if it cannot."""
+        import foxglove
+        from foxglove.websocket import Capability
+
         try:
             for topic, spec in channels.items():
                 schema = foxglove.Schema(name=spec.schema_name, encoding=spec.schema_encoding, data=spec.schema_data)
@@ -90,7 +98,7 @@ class LiveServer:
                 host=HOST,
                 port=self.requested_port,
                 capabilities=[Capability.Time],
-                server_listener=self._listener,
+                server_listener=_resubscriptions(self._due),
                 context=self._context,
                 message_backlog_size=BACKLOG_MESSAGES,
             )
@@ -105,8 +113,8 @@ class LiveServer:
         """One message of the log, at its log time (ns). Never waits for a client."""
         if topic in LATCHED_TOPICS:
             self._latest[topic] = (t_ns, data)
-        while self._listener.due:  # a client subscribed to a latched topic: its latest message again
-            again = self._listener.due.pop()
+        while self._due:  # a client subscribed to a latched topic: its latest message again
+            again = self._due.pop()
             if again in self._latest and again != topic:
                 self._channels[again].log(self._latest[again][1], log_time=self._latest[again][0])
         channel = self._channels.get(topic)
