@@ -401,3 +401,4 @@ def test_through_the_proxy_with_the_sessions_rules(live_server: ServerProcess) -
             api.post(f"/api/sessions/{sid}/stop")
         wait_status(api, sid, ("finished",))
         assert refused_with(f"{url}?token={token}") == 409  # ended: its log, not live
+    assert token not in live_server.output() and "foxglove?token=[redacted]" in live_server.output()  # the log hides it
