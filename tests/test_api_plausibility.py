@@ -176,10 +176,10 @@ def test_a_held_angle_outside_the_range_of_motion_is_refused(
     rom = {"ar_deg": {"low": -60.0, "high": 60.0}, "se_deg": {"low": 10.0, "high": 100.0}}
     assert api.patch(f"/api/patients/{patient['id']}", json={"range_of_motion": rom}).status_code == 200
     loc, msg = _detail(api.post("/api/sessions", json=_session(patient, mode="fixed_ar", mode_ar_deg=-90.0)))
-    assert loc == ["body", "mode_ar_deg"] and "held AR -90 deg is outside the patient's range of motion (-60..60" in msg
+    assert loc == ["body", "mode_ar_deg"] and "held AR -90° is outside the patient's range of motion (-60..60" in msg
     body = _session(patient, mode="fixed_position", mode_pe_deg=60.0, mode_se_deg=120.0)
     loc, msg = _detail(api.post("/api/sessions", json=body))
-    assert loc == ["body", "mode_se_deg"] and "(10..100 deg)" in msg
+    assert loc == ["body", "mode_se_deg"] and "(10..100°)" in msg
     assert api.get("/api/sessions", params={"patient_id": patient["id"]}).json() == []
     ok = api.post("/api/sessions", json=_session(patient, mode="fixed_ar", mode_ar_deg=-60.0))
     assert ok.status_code == 201, ok.text

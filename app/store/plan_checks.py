@@ -7,11 +7,10 @@ from __future__ import annotations
 from itertools import pairwise
 
 from app.core.errors import InvalidInput
-from app.models.patient import RangeOfMotion
 from app.models.plans import PlanBase
+from app.store.session_checks import check_held_angles
+from controller.control.modes import HELD_ANGLES
 
-# the held angles of each mode that holds some (the others hold none)
-HELD_ANGLES: dict[str, tuple[str, ...]] = {"fixed_ar": ("ar",), "fixed_position": ("pe", "se")}
 ANGLE_WORDS = {"ar": "axial rotation (AR)", "pe": "plane of elevation (PE)", "se": "shoulder elevation (SE)"}
 
 
@@ -24,7 +23,7 @@ def check_plan(plan: PlanBase) -> None:
     if plan.range_of_motion is not None:
         ranges.append((plan.range_of_motion, "the plan"))
     for rom, whose in ranges:
-        check_held_inside(plan, rom, f"the range of motion of {whose}")
+        check_held_angles(plan, rom, f"the range of motion of {whose}")
 
 
 def _check_held_given(plan: PlanBase) -> None:
@@ -32,19 +31,6 @@ def _check_held_given(plan: PlanBase) -> None:
         if getattr(plan, f"mode_{angle}_deg") is None:
             raise InvalidInput(
                 f"mode_{angle}_deg: the mode {plan.mode} holds the {ANGLE_WORDS[angle]}: give the angle to hold",
-                field=f"body.mode_{angle}_deg",
-            )
-
-
-def check_held_inside(plan: PlanBase, rom: RangeOfMotion, whose: str) -> None:
-    """The angles the plan's mode holds within `rom` (`whose`: e.g. "the patient's range of motion")."""
-    for angle in HELD_ANGLES.get(plan.mode, ()):
-        value = getattr(plan, f"mode_{angle}_deg")
-        allowed = getattr(rom, f"{angle}_deg")
-        if value is not None and not allowed.low <= value <= allowed.high:
-            raise InvalidInput(
-                f"mode_{angle}_deg: the held {angle.upper()} {value:g}° is outside {whose}"
-                f" ({angle.upper()} {allowed.low:g}..{allowed.high:g}°): hold an angle within it",
                 field=f"body.mode_{angle}_deg",
             )
 

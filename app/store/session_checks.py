@@ -4,6 +4,8 @@ of its exercise mode within the patient's range of motion, and the start pose wi
 
 from __future__ import annotations
 
+from typing import Protocol
+
 from pydantic import ValidationError
 
 from app.core.errors import InvalidInput, plain_message
@@ -12,7 +14,21 @@ from app.models.sessions import SessionCreate
 from app.models.threshold import ThresholdBase
 from app.store.tables import Patient
 from controller.backends.start_pose import check_start_reachable
+from controller.control.modes import HELD_ANGLES
 from controller.errors import ControllerError
+
+
+class HeldAngles(Protocol):
+    """A session request or a plan: its exercise mode and the angles it holds (deg, None where not given)."""
+
+    @property
+    def mode(self) -> str: ...
+    @property
+    def mode_ar_deg(self) -> float | None: ...
+    @property
+    def mode_pe_deg(self) -> float | None: ...
+    @property
+    def mode_se_deg(self) -> float | None: ...
 
 
 def patient_threshold(patient: Patient) -> ThresholdBase:
@@ -28,16 +44,17 @@ def patient_threshold(patient: Patient) -> ThresholdBase:
         ) from exc
 
 
-def check_held_angles(data: SessionCreate, rom: RangeOfMotion, whose: str = "the patient's range of motion") -> None:
-    """The held angles of fixed_ar (AR) and fixed_position (PE, SE) within `rom` (`whose` it is, in words)."""
-    held = {"fixed_ar": ("ar",), "fixed_position": ("pe", "se")}.get(data.mode, ())
-    for angle in held:
+def check_held_angles(data: HeldAngles, rom: RangeOfMotion, whose: str = "the patient's range of motion") -> None:
+    """The angles `data`'s mode holds (controller.control.modes.HELD_ANGLES: AR for fixed_ar, PE and SE for
+    fixed_position) within `rom` (`whose` it is, in words), where they are given. A session request and a therapy
+    plan (app/store/plan_checks.py) are checked by this one rule."""
+    for angle in HELD_ANGLES.get(data.mode, ()):
         value = getattr(data, f"mode_{angle}_deg")
         allowed = getattr(rom, f"{angle}_deg")
         if value is not None and not allowed.low <= value <= allowed.high:
             raise InvalidInput(
-                f"mode_{angle}_deg: the held {angle.upper()} {value:g} deg is outside {whose}"
-                f" ({allowed.low:g}..{allowed.high:g} deg); hold an angle within it, or widen the range first",
+                f"mode_{angle}_deg: the held {angle.upper()} {value:g}° is outside {whose}"
+                f" ({allowed.low:g}..{allowed.high:g}°); hold an angle within it, or widen the range first",
                 field=f"body.mode_{angle}_deg",
             )
 

@@ -23,6 +23,8 @@ import numpy as np
 from controller.errors import ControllerError
 
 ModeName = Literal["free", "fixed_ar", "fixed_position", "transparent"]
+# the angles each mode holds at a set value ("ar", "pe", "se"); the other modes hold none
+HELD_ANGLES: dict[str, tuple[str, ...]] = {"fixed_ar": ("ar",), "fixed_position": ("pe", "se")}
 MODES: tuple[ModeName, ...] = get_args(ModeName)
 
 
@@ -41,8 +43,7 @@ class ExerciseMode(NamedTuple):
     def checked(self) -> ExerciseMode:
         if self.kind not in MODES:
             raise ModeError(f"unknown exercise mode {self.kind!r}; available: {list(MODES)}")
-        needed = {"fixed_ar": ("ar_deg",), "fixed_position": ("pe_deg", "se_deg")}.get(self.kind, ())
-        for name in needed:
+        for name in (f"{angle}_deg" for angle in HELD_ANGLES.get(self.kind, ())):
             value = getattr(self, name)
             if value is None or not math.isfinite(value):
                 raise ModeError(f"mode {self.kind} needs a finite {name}, got {value!r}")
