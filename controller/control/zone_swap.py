@@ -8,7 +8,6 @@ once per tick and swaps the field in; a refused swap (bad zones, a failed helper
 from __future__ import annotations
 
 import multiprocessing as mp
-import os
 import signal
 import threading
 from concurrent.futures import Future, ProcessPoolExecutor
@@ -29,11 +28,16 @@ class ZoneSwapper:
     dict, which must be for the session's AR grid). Building a field takes ~0.3 s of Python (zones ~0.2 s, the
     field ~0.1 s, measured on the demo maps). In a thread of this process it shared the GIL with the loop (and
     a 200 Hz session whose threshold was changed while a browser rendered on the same machine went to the safe
-    state, 11 of 200 ticks late). So it runs in one spawned process (started on the first request, at nice +10,
-    given the maps once), which shares only the CPU; the finished field comes back pickled (~1.3 MB, ~1.4 ms
-    to load, in a thread here). A session that can take commands starts the helper at its start (`warm()`), so a
-    clinician's first threshold change takes ~0.3 s like the later ones, not the ~2 s of starting it (more on a busy
-    machine, where the helper's nice +10 leaves it little CPU).
+    state, 11 of 200 ticks late). So it runs in one spawned process (started on the first request, at normal
+    priority, given the maps once), which shares only the CPU; the finished field comes back pickled (~1.3 MB,
+    ~1.4 ms to load, in a thread here). A session that can take commands starts the helper at its start
+    (`warm()`), so a clinician's first threshold change takes ~0.3 s like the later ones, not the ~2 s of
+    starting it.
+    Why normal priority (nice 0), not below it: a lowered threshold is a safety change that must not wait
+    behind other work (a map job, a browser). At nice +10, with three CPU-bound processes beside it (load 3-5,
+    2026-12-15), a threshold took 14-19 s to swap in; at nice 0, 1.7-4.7 s. The loop is above it either way
+    where SCHED_FIFO is permitted; where it is not, the helper's ~0.3 s of CPU per change competes with the
+    loop as any other process does.
     The threads here (submit, result) run at normal priority, not the loop's SCHED_FIFO (SCHED_RESET_ON_FORK
     applies to threads too, measured): they hold the GIL only for the pickling, a few ms per swap.
     """
@@ -116,7 +120,6 @@ _zone_worker_args: tuple[Any, str, RangeOfMotion | None] | None = None
 
 def _zone_worker_init(maps: Any, method: str, rom: RangeOfMotion | None) -> None:
     global _zone_worker_args
-    os.nice(10)  # below the control loop, which it shares the machine with
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # the control process handles Ctrl-C
     _zone_worker_args = (maps, method, rom)
 
