@@ -2,7 +2,9 @@
 
 The fixtures are in tests/conftest_api.py (`pytest_plugins = ("conftest_api",)` in a test module). ServerProcess starts
 `python -m app.cli serve --port 0 --data DIR` (a random free loopback port, printed by the server), waits until
-it answers, and stops it with SIGTERM (SIGKILL if it hangs).
+it answers, and stops it with SIGTERM (SIGKILL if it hangs). `running_session` and `stopped_after` start and stop
+sessions on it so that a session never outlives its test, failed or not (one left running keeps the robot busy:
+every later test's start gets 409).
 """
 
 from __future__ import annotations
@@ -14,6 +16,8 @@ import subprocess
 import sys
 import threading
 import time
+from collections.abc import Iterator
+from contextlib import contextmanager
 from pathlib import Path
 
 import httpx
@@ -22,6 +26,10 @@ REPO = Path(__file__).resolve().parents[1]
 DEMO_MAPS = REPO / "profiles" / "demo" / "strainmaps.npz"
 ADMIN_PASSWORD = "test-clinician-pw-1"
 _ADDRESS = re.compile(r"serving on (https?://\S+)")
+ENDED = ("finished", "failed", "safe_state")  # a session's statuses once it has ended
+# A session of the demo patient simulated as fast as it goes, stopped by the test: it keeps the robot busy and its
+# telemetry flowing, with no deadlines a shared machine's stalls could miss (exp3 meets a zone near 1.8 s)
+BUSY = {"patient_id": 1, "scenario": "exp3", "realtime": False, "duration_s": 3600.0, "rate_hz": 200.0}
 
 
 class ServerProcess:
@@ -114,3 +122,38 @@ def patient_body(**overrides: object) -> dict[str, object]:
     }
     body.update(overrides)
     return body
+
+
+def wait_status(api: httpx.Client, session_id: int, statuses: tuple[str, ...], timeout_s: float = 30.0) -> dict:
+    """The session's record once its status is one of `statuses` (polled every 0.1 s); AssertionError after
+    timeout_s, with the last record."""
+    deadline = time.monotonic() + timeout_s
+    while time.monotonic() < deadline:
+        row = api.get(f"/api/sessions/{session_id}").json()
+        if row["status"] in statuses:
+            return dict(row)
+        time.sleep(0.1)
+    raise AssertionError(f"session {session_id} is not {statuses}: {row}")
+
+
+@contextmanager
+def stopped_after(api: httpx.Client, session_id: int, timeout_s: float = 30.0) -> Iterator[int]:
+    """Stop session `session_id` when the block ends, however it ends, and wait (timeout_s) until it has ended."""
+    try:
+        yield session_id
+    finally:
+        api.post(f"/api/sessions/{session_id}/stop")
+        wait_status(api, session_id, ENDED, timeout_s)
+
+
+@contextmanager
+def running_session(api: httpx.Client, body: dict[str, object] = BUSY, timeout_s: float = 30.0) -> Iterator[int]:
+    """A session of `body` (BUSY: the demo patient, simulated, 3600 s) created and started; stopped at the end of
+    the block, however it ends, and waited for (timeout_s) until it has ended. Yields its id."""
+    created = api.post("/api/sessions", json=body)
+    assert created.status_code == 201, created.text
+    session_id = int(created.json()["id"])
+    started = api.post(f"/api/sessions/{session_id}/start")
+    assert started.status_code == 200, started.text
+    with stopped_after(api, session_id, timeout_s):
+        yield session_id

@@ -7,6 +7,9 @@ recorded, so a page that needs the internet fails its test.
 The server's Content-Security-Policy allows no string evaluated as script, which Playwright's
 wait_for_function(string) does: pages bypass it unless made with enforce_csp=True (tests/test_web_csp.py, which
 waits by polling page.evaluate, and checks that no page breaks the policy).
+`page` is a fixture (made available to every test module by tests/conftest.py; it needs the module's `chromium`):
+a fresh Page per test; a module that needs its pages made otherwise (the CSP enforced, scripts before the page's
+own, a longer timeout) defines its own `page` with `open_page`.
 """
 
 from __future__ import annotations
@@ -14,6 +17,7 @@ from __future__ import annotations
 import os
 import re
 from collections.abc import Iterator
+from contextlib import contextmanager
 from pathlib import Path
 from typing import Any
 
@@ -83,3 +87,26 @@ class Page:
 
     def close(self) -> None:
         self.context.close()
+
+
+@contextmanager
+def open_page(browser: Any, enforce_csp: bool = False, init_scripts: tuple[str, ...] = (),
+              timeout_ms: float | None = None) -> Iterator[Page]:  # fmt: skip
+    """A fresh Page, closed at the end of the block. init_scripts: JavaScript run in every document before its own
+    scripts (e.g. axe-core); timeout_ms: Playwright's default timeout for the page's waits (30 s unless given)."""
+    p = Page(browser, enforce_csp=enforce_csp)
+    try:
+        for script in init_scripts:
+            p.context.add_init_script(script=script)
+        if timeout_ms is not None:
+            p.context.set_default_timeout(timeout_ms)
+        yield p
+    finally:
+        p.close()
+
+
+@pytest.fixture
+def page(chromium: Any) -> Iterator[Page]:
+    """A fresh page (the CSP bypassed, Playwright's default timeouts), closed after the test."""
+    with open_page(chromium) as p:
+        yield p

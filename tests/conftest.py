@@ -12,6 +12,7 @@ from pathlib import Path
 from typing import NoReturn
 
 import pytest
+from browser import page  # noqa: F401  (a fixture: a fresh browser page; tests/browser.py)
 from hypothesis import settings
 
 from controller.maps import StrainMapSet

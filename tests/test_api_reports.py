@@ -4,25 +4,32 @@ from __future__ import annotations
 
 import io
 import re
-from typing import Any
 
 import httpx
-from api_server import ServerProcess, login, patient_body
+import pytest
+from api_server import DEMO_MAPS, ServerProcess, login, patient_body
 from pypdf import PdfReader
 from test_api_progress import run_session
 
 pytest_plugins = ("conftest_api",)
 
 
-def test_a_session_report_has_the_patient_the_plan_the_figures_and_a_signature(
-    server: ServerProcess, api: httpx.Client
-) -> None:
+@pytest.fixture(scope="module")
+def treated(api: httpx.Client) -> tuple[int, int, int]:
+    """(patient id, first session, second session): a patient whose name is markup, with the demo maps, at 2.4 %,
+    and two sessions of 3 s that ended. Both reports read the same sessions (each takes 10 to 20 s to run)."""
     made = api.post("/api/patients", json=patient_body(name="Ann <script>alert(1)</script> Example")).json()
     pid = int(made["id"])
-    with open(__import__("api_server").DEMO_MAPS, "rb") as f:
+    with open(DEMO_MAPS, "rb") as f:
         assert api.post(f"/api/patients/{pid}/maps", files={"file": ("demo.npz", f)}).status_code == 201
     assert api.put(f"/api/patients/{pid}/threshold", json={"overall_percent": 2.4}).status_code == 200
-    sid = run_session(api, pid)
+    return pid, run_session(api, pid), run_session(api, pid)
+
+
+def test_a_session_report_has_the_patient_the_plan_the_figures_and_a_signature(
+    api: httpx.Client, treated: tuple[int, int, int]
+) -> None:
+    _, sid, _ = treated
     html = api.get(f"/api/sessions/{sid}/report")
     assert html.status_code == 200 and html.headers["content-type"].startswith("text/html")
     text = html.text
@@ -42,12 +49,9 @@ def test_a_session_report_has_the_patient_the_plan_the_figures_and_a_signature(
 
 
 def test_a_course_report_lists_the_sessions_with_the_progress_chart(
-    server: ServerProcess, api: httpx.Client, patient_with_maps: tuple[dict[str, Any], dict[str, Any]]
+    server: ServerProcess, api: httpx.Client, treated: tuple[int, int, int]
 ) -> None:
-    patient, _ = patient_with_maps
-    pid = int(patient["id"])
-    assert api.put(f"/api/patients/{pid}/threshold", json={"overall_percent": 2.4}).status_code == 200
-    first, second = run_session(api, pid), run_session(api, pid)
+    pid, first, second = treated
     html = api.get(f"/api/patients/{pid}/report").text
     assert "2 sessions" in html and f"<td>{first}</td>" in html and f"<td>{second}</td>" in html
     assert 'src="data:image/png;base64,' in html

@@ -11,7 +11,7 @@ from typing import Any
 
 import httpx
 import pytest
-from api_server import ServerProcess, login
+from api_server import ENDED, ServerProcess, login, stopped_after, wait_status  # wait_status: imported from here too
 from mcap.reader import make_reader
 from websockets.exceptions import ConnectionClosed, InvalidStatus
 from websockets.sync.client import connect
@@ -30,16 +30,6 @@ def token_of(client: httpx.Client) -> str:
 
 def live_url(server: ServerProcess, session_id: int, token: str) -> str:
     return server.url.replace("http://", "ws://") + f"/api/sessions/{session_id}/live?token={token}"
-
-
-def wait_status(api: httpx.Client, session_id: int, statuses: tuple[str, ...], timeout_s: float = 30.0) -> dict:
-    deadline = time.monotonic() + timeout_s
-    while time.monotonic() < deadline:
-        row = api.get(f"/api/sessions/{session_id}").json()
-        if row["status"] in statuses:
-            return dict(row)
-        time.sleep(0.1)
-    raise AssertionError(f"session {session_id} is not {statuses}: {row}")
 
 
 def receive(ws: Any, until: Any, timeout_s: float = 20.0) -> list[dict[str, Any]]:
@@ -86,14 +76,13 @@ def test_one_active_session_per_robot(api: httpx.Client, server: ServerProcess) 
     """While a session runs, no other starts on its robot; once it has ended, one can. The running session is
     simulated (no deadlines, 600 s), so it is surely still running when the second one is started."""
     first = api.post("/api/sessions", json={**DEMO, "realtime": False, "duration_s": 600.0}).json()
-    started = api.post(f"/api/sessions/{first['id']}/start")
-    assert started.status_code == 200 and started.json()["status"] == "running", started.text
-    other = api.post("/api/sessions", json={**DEMO, "realtime": False, "duration_s": 1.0}).json()
-    busy = api.post(f"/api/sessions/{other['id']}/start")
-    assert busy.status_code == 409 and "robot" in busy.json()["detail"]
-    assert api.get(f"/api/sessions/{first['id']}").json()["status"] == "running"  # it was busy, not ended
-    api.post(f"/api/sessions/{first['id']}/stop")
-    wait_status(api, first["id"], ("finished", "failed", "safe_state"))
+    with stopped_after(api, first["id"]):
+        started = api.post(f"/api/sessions/{first['id']}/start")
+        assert started.status_code == 200 and started.json()["status"] == "running", started.text
+        other = api.post("/api/sessions", json={**DEMO, "realtime": False, "duration_s": 1.0}).json()
+        busy = api.post(f"/api/sessions/{other['id']}/start")
+        assert busy.status_code == 409 and "robot" in busy.json()["detail"]
+        assert api.get(f"/api/sessions/{first['id']}").json()["status"] == "running"  # it was busy, not ended
     assert api.post(f"/api/sessions/{other['id']}/start").json()["status"] == "running"
     assert wait_status(api, other["id"], ("finished", "failed", "safe_state"))["status"] == "finished"
 
@@ -104,7 +93,7 @@ def test_pause_resume_stop_log_and_summary(api: httpx.Client, server: ServerProc
     sid = session["id"]
     assert session["status"] == "created" and session["map_id"] is not None
     assert session["threshold"]["overall_percent"] == 2.4  # the demo patient's
-    with connect(live_url(server, sid, token_of(api)), open_timeout=10) as ws:
+    with stopped_after(api, sid), connect(live_url(server, sid, token_of(api)), open_timeout=10) as ws:
         assert api.post(f"/api/sessions/{sid}/start").json()["status"] == "running"
         before = receive(ws, lambda m: len(m) >= 20)
         assert api.post(f"/api/sessions/{sid}/pause").json()["status"] == "paused"
@@ -129,7 +118,7 @@ def test_pause_resume_stop_log_and_summary(api: httpx.Client, server: ServerProc
         assert api.post(f"/api/sessions/{sid}/stop").json()["status"] == "stopping"
         with pytest.raises(ConnectionClosed):  # closed by the server once the session has ended
             receive(ws, lambda m: False, timeout_s=30)
-    done = wait_status(api, sid, ("finished", "failed", "safe_state"))
+    done = wait_status(api, sid, ENDED)
     assert done["status"] == "finished" and done["reason"] == "operator stop" and done["exit_code"] == 0, done
     assert done["finished_at"] > done["started_at"]
 

@@ -10,8 +10,8 @@ from typing import Any
 import httpx
 import pytest
 import viser
-from api_server import ServerProcess, login
-from test_api_sessions import DEMO, live_url, receive, token_of, wait_status
+from api_server import ServerProcess, login, stopped_after
+from test_api_sessions import DEMO, live_url, receive, token_of
 from websockets.exceptions import ConnectionClosed, InvalidStatus
 from websockets.sync.client import connect
 
@@ -36,7 +36,7 @@ def test_deactivated_tokens_fail_at_once_on_rest_and_websocket(api: httpx.Client
     assert user["active"] is True and user["is_admin"] is False
     with login(server.url, "deact-clin", PASSWORD) as clin:
         sid = clin.post("/api/sessions", json={**DEMO, "realtime": False, "duration_s": 600.0}).json()["id"]
-        try:
+        with stopped_after(api, sid, timeout_s=120):
             with connect(live_url(server, sid, token_of(clin)), open_timeout=10) as ws:  # before the start
                 assert clin.post(f"/api/sessions/{sid}/start").status_code == 200
                 ws.recv(timeout=60)  # telemetry flows (the control process may take a while to start here)
@@ -54,9 +54,6 @@ def test_deactivated_tokens_fail_at_once_on_rest_and_websocket(api: httpx.Client
             with pytest.raises((InvalidStatus, ConnectionClosed)):  # a new one is refused
                 with connect(live_url(server, sid, token_of(clin)), open_timeout=10) as ws:
                     ws.recv(timeout=10)
-        finally:
-            api.post(f"/api/sessions/{sid}/stop")
-    wait_status(api, sid, ("finished", "failed", "safe_state"), timeout_s=120)
     assert token_login(server, "deact-clin", PASSWORD).status_code == 401  # nor log in
     back = api.patch(f"/api/users/{user['id']}", json={"active": True})
     assert back.status_code == 200 and back.json()["active"] is True
@@ -130,7 +127,7 @@ def test_a_deactivated_accounts_3d_view_socket_is_closed(api: httpx.Client, serv
     make(api, "view-clin")
     sid = api.post("/api/sessions", json={**DEMO, "realtime": False, "duration_s": 600.0}).json()["id"]
     assert api.post(f"/api/sessions/{sid}/start").status_code == 200
-    try:
+    with stopped_after(api, sid, timeout_s=120):
         deadline = time.monotonic() + 120
         while api.get("/api/viewer").json()["session_id"] != sid:  # the view shows it once its telemetry comes
             assert time.monotonic() < deadline
@@ -149,6 +146,3 @@ def test_a_deactivated_accounts_3d_view_socket_is_closed(api: httpx.Client, serv
                     while time.monotonic() < deadline:
                         ws.recv(timeout=30)
                 assert closed.value.rcvd is not None and closed.value.rcvd.code == 1008
-    finally:
-        api.post(f"/api/sessions/{sid}/stop")
-    wait_status(api, sid, ("finished", "failed", "safe_state"), timeout_s=120)

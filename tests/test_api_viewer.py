@@ -11,8 +11,8 @@ from pathlib import Path
 import httpx
 import pytest
 import viser
-from api_server import ServerProcess, login
-from test_api_sessions import DEMO, token_of, wait_status
+from api_server import ServerProcess, login, stopped_after
+from test_api_sessions import DEMO, token_of
 from websockets.exceptions import InvalidStatus
 from websockets.sync.client import connect
 
@@ -46,7 +46,7 @@ def test_the_3d_view_is_reached_only_through_the_api_with_the_sessions_rules(
     api.post("/api/users", json={"username": "viewpat", "password": "long-enough-password", "role": "patient",
                                  "patient_id": patient["id"]})  # fmt: skip
     assert api.post(f"/api/sessions/{sid}/start").status_code == 200
-    try:
+    with stopped_after(api, sid):
         deadline = time.monotonic() + 60
         while api.get("/api/viewer").json()["session_id"] != sid:  # the view shows it once its telemetry comes
             assert time.monotonic() < deadline
@@ -74,6 +74,3 @@ def test_the_3d_view_is_reached_only_through_the_api_with_the_sessions_rules(
             with socket.socket() as s, pytest.raises(OSError):  # not on the machine's network address
                 s.settimeout(2)
                 s.connect((address, port))
-    finally:
-        api.post(f"/api/sessions/{sid}/stop")
-    wait_status(api, sid, ("finished", "failed", "safe_state"))

@@ -5,21 +5,11 @@ time.sleep must see the effect of a click it made before)."""
 from __future__ import annotations
 
 import time
-from collections.abc import Iterator
-from typing import Any
 
-import pytest
 from api_server import ServerProcess
-from browser import Page, chromium  # noqa: F401  (a fixture)
+from browser import Page, chromium  # noqa: F401  (a fixture; `page` is in conftest.py)
 
 pytest_plugins = ("conftest_api",)
-
-
-@pytest.fixture
-def page(chromium: Any) -> Iterator[Page]:  # noqa: F811
-    p = Page(chromium)
-    yield p
-    p.close()
 
 
 def test_a_request_to_the_server_goes_out_while_the_test_sleeps(page: Page, server: ServerProcess) -> None:

@@ -9,32 +9,28 @@ from typing import Any
 
 import httpx
 import pytest
-from api_server import ADMIN_PASSWORD, DEMO_MAPS, ServerProcess
-from browser import Page, chromium  # noqa: F401  (a fixture)
-from test_api_sessions import wait_status
+from api_server import ADMIN_PASSWORD, DEMO_MAPS, ENDED, ServerProcess, running_session, wait_status
+from browser import Page, chromium  # noqa: F401  (a fixture; `page` is in conftest.py)
 
 pytest_plugins = ("conftest_api",)
-ENDED = ("finished", "failed", "safe_state")
-# Simulated as fast as it goes, long enough for the test, stopped at its end: the view works the same, and a
-# shared machine's stalls (80 ms seen, the host's) cannot end it in the safe state for deadline misses. The
-# dashboard's session runs in real time.
-LIVE = {"patient_id": 1, "scenario": "exp3", "realtime": False, "duration_s": 3600.0, "rate_hz": 200.0}
 
 
-@pytest.fixture
-def page(chromium: Any) -> Iterator[Page]:  # noqa: F811
-    p = Page(chromium)
-    yield p
-    p.close()
-
-
+# The live sessions are api_server.BUSY: simulated as fast as it goes, long enough for the test, stopped at its end:
+# the view works the same, and a shared machine's stalls (80 ms seen, the host's) cannot end it in the safe state
+# for deadline misses.
 @pytest.fixture
 def live_session(api: httpx.Client) -> Iterator[int]:
-    sid = api.post("/api/sessions", json=LIVE).json()["id"]
-    assert api.post(f"/api/sessions/{sid}/start").status_code == 200
-    yield sid
-    api.post(f"/api/sessions/{sid}/stop")
-    wait_status(api, sid, ENDED)
+    """A running session of the demo patient for one test, which may change it (its threshold) or stop it."""
+    with running_session(api) as sid:
+        yield sid
+
+
+@pytest.fixture(scope="class")
+def unchanged_live_session(api: httpx.Client) -> Iterator[int]:
+    """One running session for the tests of a class that only read it (a session's start and stop take about
+    20 s on a loaded machine); the class's tests run one after the other, so no other session wants the robot."""
+    with running_session(api) as sid:
+        yield sid
 
 
 def view_state(page: Page) -> dict[str, Any]:
@@ -258,39 +254,41 @@ def test_patient_view_follows_the_live_session(
     assert page.external == [] and page.errors == []
 
 
-def test_view_api_matches_the_control_process_zones(api: httpx.Client, live_session: int) -> None:
-    from controller.maps import StrainMapSet
-    from controller.zones import compute_zones
+class TestALiveSessionThatIsOnlyRead:
+    """The view API and the 3D view of one running session, unchanged (one session for both)."""
 
-    view = api.get(f"/api/sessions/{live_session}/view").json()
-    maps = StrainMapSet.load(DEMO_MAPS)  # the demo patient's maps, imported on the server's first start
-    assert view["ar_deg"] == maps.ar.tolist() and view["tendons"] == list(maps.tendons)
-    expected = compute_zones(maps, 2.4, "mvee")
-    assert [len(z) for z in view["zones"]] == [len(expected[i]) for i in range(len(maps.ar))]
-    assert view["strain_max"][3][4][5] == pytest.approx(maps.combined()[3, 4, 5], abs=0.005)
-    assert view["threshold"]["overall_percent"] == 2.4 and view["zone_method"] == "mvee"
+    def test_view_api_matches_the_control_process_zones(self, api: httpx.Client, unchanged_live_session: int) -> None:
+        from controller.maps import StrainMapSet
+        from controller.zones import compute_zones
 
+        view = api.get(f"/api/sessions/{unchanged_live_session}/view").json()
+        maps = StrainMapSet.load(DEMO_MAPS)  # the demo patient's maps, imported on the server's first start
+        assert view["ar_deg"] == maps.ar.tolist() and view["tendons"] == list(maps.tendons)
+        expected = compute_zones(maps, 2.4, "mvee")
+        assert [len(z) for z in view["zones"]] == [len(expected[i]) for i in range(len(maps.ar))]
+        assert view["strain_max"][3][4][5] == pytest.approx(maps.combined()[3, 4, 5], abs=0.005)
+        assert view["threshold"]["overall_percent"] == 2.4 and view["zone_method"] == "mvee"
 
-def test_the_3d_view_shows_the_live_session(
-    page: Page, server: ServerProcess, api: httpx.Client, live_session: int
-) -> None:
-    sid = live_session
-    status = api.get("/api/viewer").json()
-    assert status["available"] and status["port"], status
-    page.page.goto(f"{server.url}/patient/{sid}")
-    page.login("clinician", ADMIN_PASSWORD)
-    wait_view(page, "window.cuffguardView.messages > 5")
-    page.page.get_by_role("button", name="Show the 3D view").click()
-    frame = page.page.frame_locator("#frame3d")
-    frame.locator("canvas").first.wait_for(timeout=30000)  # viser's client, from the viser package
-    deadline = time.monotonic() + 30
-    while time.monotonic() < deadline:
+    def test_the_3d_view_shows_the_live_session(
+        self, page: Page, server: ServerProcess, api: httpx.Client, unchanged_live_session: int
+    ) -> None:
+        sid = unchanged_live_session
         status = api.get("/api/viewer").json()
-        if status["clients"] >= 1 and status["session_id"] == sid and status["updates"] > 10:
-            break
-        time.sleep(0.2)
-    assert status["clients"] >= 1 and status["session_id"] == sid and status["error"] == "", status
-    before = status["updates"]
-    time.sleep(1.0)
-    assert api.get("/api/viewer").json()["updates"] > before  # redrawn live (30 Hz at most)
-    assert page.external == [], page.external  # nothing from the internet, viser's client included
+        assert status["available"] and status["port"], status
+        page.page.goto(f"{server.url}/patient/{sid}")
+        page.login("clinician", ADMIN_PASSWORD)
+        wait_view(page, "window.cuffguardView.messages > 5")
+        page.page.get_by_role("button", name="Show the 3D view").click()
+        frame = page.page.frame_locator("#frame3d")
+        frame.locator("canvas").first.wait_for(timeout=30000)  # viser's client, from the viser package
+        deadline = time.monotonic() + 30
+        while time.monotonic() < deadline:
+            status = api.get("/api/viewer").json()
+            if status["clients"] >= 1 and status["session_id"] == sid and status["updates"] > 10:
+                break
+            time.sleep(0.2)
+        assert status["clients"] >= 1 and status["session_id"] == sid and status["error"] == "", status
+        before = status["updates"]
+        time.sleep(1.0)
+        assert api.get("/api/viewer").json()["updates"] > before  # redrawn live (30 Hz at most)
+        assert page.external == [], page.external  # nothing from the internet, viser's client included

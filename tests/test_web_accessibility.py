@@ -9,21 +9,17 @@ from typing import Any
 import httpx
 import pytest
 from accessibility import axe_source, inject, serious_violations  # noqa: F401  (a fixture)
-from api_server import ADMIN_PASSWORD, ServerProcess
-from browser import Page, chromium  # noqa: F401  (a fixture)
-from test_api_sessions import wait_status
+from api_server import ADMIN_PASSWORD, ServerProcess, running_session
+from browser import Page, chromium, open_page  # noqa: F401  (a fixture)
 
 pytest_plugins = ("conftest_api",)
-ENDED = ("finished", "failed", "safe_state")
-BUSY = {"patient_id": 1, "scenario": "exp3", "realtime": False, "duration_s": 3600.0, "rate_hz": 200.0}
 
 
 @pytest.fixture
 def page(chromium: Any, axe_source: str) -> Iterator[Page]:  # noqa: F811
-    p = Page(chromium)
-    inject(p.page, axe_source)
-    yield p
-    p.close()
+    with open_page(chromium) as p:
+        inject(p.page, axe_source)
+        yield p
 
 
 def test_the_login_form_is_accessible(page: Page, server: ServerProcess) -> None:
@@ -43,16 +39,11 @@ def test_the_dashboard_is_accessible(page: Page, server: ServerProcess) -> None:
 
 
 def test_the_patient_view_is_accessible(page: Page, server: ServerProcess, api: httpx.Client) -> None:
-    sid = api.post("/api/sessions", json=BUSY).json()["id"]
-    assert api.post(f"/api/sessions/{sid}/start").status_code == 200
-    try:
+    with running_session(api) as sid:
         page.page.goto(f"{server.url}/patient/{sid}")
         page.login("clinician", ADMIN_PASSWORD)
         page.page.wait_for_function("window.cuffguardView && window.cuffguardView.messages > 5", timeout=20000)
         assert serious_violations(page.page) == []
-    finally:
-        api.post(f"/api/sessions/{sid}/stop")
-        wait_status(api, sid, ENDED)
 
 
 def test_buttons_of_table_rows_have_names_of_their_own(page: Page, server: ServerProcess) -> None:

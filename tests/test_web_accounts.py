@@ -17,7 +17,7 @@ import httpx
 import pytest
 from accessibility import axe_source, inject, serious_violations  # noqa: F401  (a fixture)
 from api_server import ADMIN_PASSWORD, ServerProcess, login
-from browser import Page, chromium  # noqa: F401  (a fixture)
+from browser import Page, chromium, open_page  # noqa: F401  (a fixture)
 
 ZONE, OFFSET = "Asia/Kolkata", timedelta(hours=5, minutes=30)
 SHOTS = Path(__file__).resolve().parents[1] / "artifacts" / "screenshots"
@@ -39,11 +39,9 @@ def api(server: ServerProcess) -> Iterator[httpx.Client]:
 
 @pytest.fixture
 def page(chromium: Any, axe_source: str) -> Iterator[Page]:  # noqa: F811
-    p = Page(chromium)
-    p.context.set_default_timeout(60000)  # a loaded machine: generous, never a fixed sleep
-    inject(p.page, axe_source)
-    yield p
-    p.close()
+    with open_page(chromium, timeout_ms=60000) as p:  # a loaded machine: generous, never a fixed sleep
+        inject(p.page, axe_source)
+        yield p
 
 
 def in_clinic_zone(iso: str, seconds: bool = True) -> str:

@@ -10,21 +10,29 @@ from typing import Any
 
 import httpx
 import pytest
-from api_server import ADMIN_PASSWORD, DEMO_MAPS, ServerProcess, patient_body
-from browser import Page, chromium  # noqa: F401  (a fixture)
-from test_api_sessions import wait_status
+from api_server import (
+    ADMIN_PASSWORD,
+    BUSY,
+    DEMO_MAPS,
+    ENDED,
+    ServerProcess,
+    patient_body,
+    running_session,
+    stopped_after,
+    wait_status,
+)
+from browser import Page, chromium  # noqa: F401  (a fixture; `page` is in conftest.py)
 
 pytest_plugins = ("conftest_api",)
-ENDED = ("finished", "failed", "safe_state")
-# simulated as fast as it goes and stopped by the test: it keeps the robot busy without deadlines
-BUSY = {"patient_id": 1, "scenario": "exp3", "realtime": False, "duration_s": 3600.0, "rate_hz": 200.0}
 
 
-@pytest.fixture
-def page(chromium: Any) -> Iterator[Page]:  # noqa: F811
-    p = Page(chromium)
-    yield p
-    p.close()
+@pytest.fixture(scope="module")
+def ended_session(api: httpx.Client) -> int:
+    """A session of the demo patient that ran 2 s and ended, for the tests that only look at it (its summary, its
+    report): one session for them all, a session's start and end take 10 to 20 s on a loaded machine."""
+    with running_session(api, BUSY | {"duration_s": 2.0}) as sid:
+        wait_status(api, sid, ENDED, timeout_s=90)
+    return sid
 
 
 def open_dashboard(page: Page, server: ServerProcess, patient_id: int) -> None:
@@ -39,11 +47,10 @@ def open_patient(page: Page, patient_id: int) -> None:
     page.page.wait_for_selector(f"#patient-title:text('(patient {patient_id})')")
 
 
-def test_only_the_open_patients_data_is_on_screen(page: Page, server: ServerProcess, api: httpx.Client) -> None:
-    # a finished session of the demo patient, whose summary the clinician looks at
-    sid = api.post("/api/sessions", json=BUSY | {"duration_s": 1.0}).json()["id"]
-    assert api.post(f"/api/sessions/{sid}/start").status_code == 200
-    wait_status(api, sid, ENDED, timeout_s=60)
+def test_only_the_open_patients_data_is_on_screen(
+    page: Page, server: ServerProcess, api: httpx.Client, ended_session: int
+) -> None:
+    sid = ended_session  # a finished session of the demo patient, whose summary the clinician looks at
     fresh = api.post("/api/patients", json=patient_body(name="No Maps Yet", threshold={"overall_percent": 2.4})).json()
     not_found: list[str] = []  # the preview's 404s for the patient without maps; their console lines come late
     page.page.on("response", lambda r: r.status == 404 and not_found.append(r.url))
@@ -89,12 +96,21 @@ def test_a_name_is_stored_trimmed(api: httpx.Client) -> None:
     assert made["name"] == "Ann Example"
 
 
-def test_a_session_refused_at_start_can_be_started_later_or_deleted(
-    page: Page, server: ServerProcess, api: httpx.Client
-) -> None:
-    busy = api.post("/api/sessions", json=BUSY).json()["id"]
-    assert api.post(f"/api/sessions/{busy}/start").status_code == 200
-    try:
+@pytest.fixture(scope="class")
+def busy_robot(api: httpx.Client) -> Iterator[int]:
+    """A running session of the demo patient (BUSY) for the tests of a class that only read it: one session for
+    them all; the class's tests run one after the other, so no other session wants the robot meanwhile."""
+    with running_session(api) as sid:
+        yield sid
+
+
+class TestWhileASessionRuns:
+    """What the dashboard and the session screen show while the demo patient's session runs."""
+
+    def test_a_session_refused_at_start_can_be_started_later_or_deleted(
+        self, page: Page, server: ServerProcess, api: httpx.Client, busy_robot: int
+    ) -> None:
+        busy = busy_robot
         open_dashboard(page, server, 1)
         sf = page.page.locator("#session-form")
         sf.locator("[name=realtime]").uncheck()
@@ -116,10 +132,21 @@ def test_a_session_refused_at_start_can_be_started_later_or_deleted(
         page.page.locator(row).get_by_role("button", name="Delete").click()
         page.page.wait_for_selector(row, state="detached", timeout=10000)
         assert api.get(f"/api/sessions/{refused}").status_code == 404
-    finally:
-        api.post(f"/api/sessions/{busy}/stop")
-        wait_status(api, busy, ENDED)
-    assert page.external == [] and page.errors == []
+        assert page.external == [] and page.errors == []
+
+    def test_a_patient_sees_no_session_controls(
+        self, page: Page, server: ServerProcess, api: httpx.Client, busy_robot: int
+    ) -> None:
+        made = api.post("/api/users", json={"username": "controls-patient", "password": "a-long-patient-pw",
+                                            "role": "patient", "patient_id": 1})  # fmt: skip
+        assert made.status_code in (201, 409), made.text
+        sid = busy_robot
+        page.page.goto(f"{server.url}/patient/{sid}")
+        page.login("controls-patient", "a-long-patient-pw")
+        page.page.wait_for_function("window.cuffguardView && window.cuffguardView.messages > 5", timeout=20000)
+        page.page.wait_for_timeout(500)
+        assert page.page.locator("#controls").is_hidden()
+        assert page.external == [] and page.errors == []
 
 
 def test_deleting_maps_asks_first(
@@ -192,9 +219,7 @@ def test_messages_name_the_field_in_a_clinicians_words(
 def test_the_session_screen_has_stop_pause_resume_and_the_threshold(
     page: Page, server: ServerProcess, api: httpx.Client
 ) -> None:
-    sid = api.post("/api/sessions", json=BUSY).json()["id"]
-    assert api.post(f"/api/sessions/{sid}/start").status_code == 200
-    try:
+    with running_session(api) as sid:
         page.page.goto(f"{server.url}/patient/{sid}")
         page.login("clinician", ADMIN_PASSWORD)
         stop = page.page.locator("#controls #stop")
@@ -220,27 +245,6 @@ def test_the_session_screen_has_stop_pause_resume_and_the_threshold(
         assert done["reason"] == "operator stop", done
         page.page.locator("#controls").wait_for(state="hidden", timeout=10000)
         page.page.wait_for_selector("#banner:has-text('Session ended')")
-    finally:
-        api.post(f"/api/sessions/{sid}/stop")
-        wait_status(api, sid, ENDED)
-    assert page.external == [] and page.errors == []
-
-
-def test_a_patient_sees_no_session_controls(page: Page, server: ServerProcess, api: httpx.Client) -> None:
-    made = api.post("/api/users", json={"username": "controls-patient", "password": "a-long-patient-pw",
-                                        "role": "patient", "patient_id": 1})  # fmt: skip
-    assert made.status_code in (201, 409), made.text
-    sid = api.post("/api/sessions", json=BUSY).json()["id"]
-    assert api.post(f"/api/sessions/{sid}/start").status_code == 200
-    try:
-        page.page.goto(f"{server.url}/patient/{sid}")
-        page.login("controls-patient", "a-long-patient-pw")
-        page.page.wait_for_function("window.cuffguardView && window.cuffguardView.messages > 5", timeout=20000)
-        page.page.wait_for_timeout(500)
-        assert page.page.locator("#controls").is_hidden()
-    finally:
-        api.post(f"/api/sessions/{sid}/stop")
-        wait_status(api, sid, ENDED)
     assert page.external == [] and page.errors == []
 
 
@@ -252,8 +256,8 @@ def test_the_patient_view_says_why_the_arm_is_guided_in_words_and_shape(
     page.page.goto(f"{server.url}/patient/{sid}")
     page.login("clinician", ADMIN_PASSWORD)
     page.page.wait_for_selector("#banner")
-    assert api.post(f"/api/sessions/{sid}/start").status_code == 200
-    try:
+    with stopped_after(api, sid):
+        assert api.post(f"/api/sessions/{sid}/start").status_code == 200
         page.page.wait_for_selector("#banner.unsafe:has-text('strain zone:')", timeout=30000)
         text = page.page.locator("#banner").inner_text()
         assert text.startswith("⚠ Guiding you back to a safe pose (strain zone: "), text
@@ -261,9 +265,6 @@ def test_the_patient_view_says_why_the_arm_is_guided_in_words_and_shape(
         page.page.wait_for_selector("#banner.safe:has-text('✓ Safe')", timeout=30000)  # guided out (8.4 s)
         safe_colour = page.page.eval_on_selector("#banner", "b => getComputedStyle(b).backgroundColor")
         assert contrast(safe_colour, guiding_colour) >= 3.0, (safe_colour, guiding_colour)
-    finally:
-        api.post(f"/api/sessions/{sid}/stop")
-        wait_status(api, sid, ENDED)
     assert page.external == [] and page.errors == []
 
 
@@ -288,9 +289,8 @@ def test_the_patients_page_shows_progress_and_exports_csv(
     open_dashboard(page, server, pid)
     page.page.wait_for_selector("#progress-text:has-text('No ended session yet')")
     assert page.page.locator("#progress-image").is_hidden() and page.page.locator("#progress-csv").is_hidden()
-    sid = api.post("/api/sessions", json=BUSY | {"patient_id": pid, "duration_s": 2.0}).json()["id"]
-    assert api.post(f"/api/sessions/{sid}/start").status_code == 200
-    wait_status(api, sid, ENDED, timeout_s=90)
+    with running_session(api, BUSY | {"patient_id": pid, "duration_s": 2.0}) as sid:
+        wait_status(api, sid, ENDED, timeout_s=90)
     page.page.reload()
     page.page.wait_for_selector(f"#patient-title:text('(patient {pid})')")
     page.page.wait_for_function("document.getElementById('progress-image').naturalWidth > 100", timeout=30000)
@@ -302,10 +302,10 @@ def test_the_patients_page_shows_progress_and_exports_csv(
     assert page.external == [] and page.errors == []
 
 
-def test_reports_open_from_the_dashboard(page: Page, server: ServerProcess, api: httpx.Client) -> None:
-    sid = api.post("/api/sessions", json=BUSY | {"duration_s": 2.0}).json()["id"]
-    assert api.post(f"/api/sessions/{sid}/start").status_code == 200
-    wait_status(api, sid, ENDED, timeout_s=90)
+def test_reports_open_from_the_dashboard(
+    page: Page, server: ServerProcess, api: httpx.Client, ended_session: int
+) -> None:
+    sid = ended_session
     open_dashboard(page, server, 1)
     row = f"#sessions tr[data-session='{sid}']"
     page.page.wait_for_selector(f"{row} >> text=Report")

@@ -11,7 +11,7 @@ from typing import Any
 import httpx
 import pytest
 from api_server import ADMIN_PASSWORD, ServerProcess
-from browser import Page, chromium  # noqa: F401  (a fixture)
+from browser import Page, chromium, open_page  # noqa: F401  (a fixture)
 from test_web import live_session  # noqa: F401  (a fixture)
 
 pytest_plugins = ("conftest_api",)
@@ -27,10 +27,8 @@ document.addEventListener("securitypolicyviolation", (e) => {
 
 @pytest.fixture
 def page(chromium: Any) -> Iterator[Page]:  # noqa: F811
-    p = Page(chromium, enforce_csp=True)
-    p.context.add_init_script(RECORD)  # in every frame, before the page's own scripts
-    yield p
-    p.close()
+    with open_page(chromium, enforce_csp=True, init_scripts=(RECORD,)) as p:  # in every frame, before its own
+        yield p
 
 
 def wait_until(page: Page, condition: str, timeout_s: float = 30.0) -> None:

@@ -6,21 +6,13 @@ from __future__ import annotations
 
 from collections.abc import Iterator
 from pathlib import Path
-from typing import Any
 
 import httpx
 import pytest
 from api_server import ServerProcess
-from browser import Page, chromium  # noqa: F401  (a fixture)
+from browser import Page, chromium  # noqa: F401  (a fixture; `page` is in conftest.py)
 
 NEW_PASSWORD = "seven green herons at dawn"
-
-
-@pytest.fixture
-def page(chromium: Any) -> Iterator[Page]:  # noqa: F811
-    p = Page(chromium)
-    yield p
-    p.close()
 
 
 @pytest.fixture

@@ -10,16 +10,9 @@ from typing import Any
 
 import pytest
 from api_server import ADMIN_PASSWORD, ServerProcess
-from browser import Page, chromium  # noqa: F401  (a fixture)
+from browser import Page, chromium  # noqa: F401  (a fixture; `page` is in conftest.py)
 
 pytest_plugins = ("conftest_api",)
-
-
-@pytest.fixture
-def page(chromium: Any) -> Iterator[Page]:  # noqa: F811
-    p = Page(chromium)
-    yield p
-    p.close()
 
 
 @pytest.fixture

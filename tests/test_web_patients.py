@@ -15,7 +15,7 @@ import httpx
 import pytest
 from accessibility import axe_source, inject, serious_violations  # noqa: F401  (a fixture)
 from api_server import ADMIN_PASSWORD, DEMO_MAPS, ServerProcess
-from browser import Page, chromium  # noqa: F401  (a fixture)
+from browser import Page, chromium, open_page  # noqa: F401  (a fixture)
 from test_api_patient_profile import PASSWORD, account, create, unique
 from test_api_sessions import wait_status
 
@@ -26,10 +26,9 @@ QUICK = {"scenario": "exp3", "realtime": False, "duration_s": 0.5, "rate_hz": 20
 
 @pytest.fixture
 def page(chromium: Any, axe_source: str) -> Iterator[Page]:  # noqa: F811
-    p = Page(chromium)
-    inject(p.page, axe_source)
-    yield p
-    p.close()
+    with open_page(chromium) as p:
+        inject(p.page, axe_source)
+        yield p
 
 
 def screenshot(page: Page, name: str) -> None:

@@ -13,7 +13,7 @@ import httpx
 import pytest
 from accessibility import axe_source, inject, serious_violations  # noqa: F401  (a fixture)
 from api_server import ADMIN_PASSWORD, ServerProcess
-from browser import Page, chromium  # noqa: F401  (a fixture)
+from browser import Page, chromium, open_page  # noqa: F401  (a fixture)
 from test_api_sessions import live_url, token_of, wait_status
 from websockets.sync.client import connect
 
@@ -26,10 +26,9 @@ ENDED = ("finished", "failed", "safe_state")
 
 @pytest.fixture
 def page(chromium: Any, axe_source: str) -> Iterator[Page]:  # noqa: F811
-    p = Page(chromium)
-    inject(p.page, axe_source)
-    yield p
-    p.close()
+    with open_page(chromium) as p:
+        inject(p.page, axe_source)
+        yield p
 
 
 @pytest.fixture

@@ -4,24 +4,14 @@ from the patient page (the stand-in sweeps the arm), read its fit, accept it int
 from __future__ import annotations
 
 import os
-from collections.abc import Iterator
-from typing import Any
 
 import httpx
 import numpy as np
-import pytest
 from api_server import ADMIN_PASSWORD, DEMO_MAPS, ServerProcess, patient_body
-from browser import Page, chromium  # noqa: F401  (a fixture)
+from browser import Page, chromium  # noqa: F401  (a fixture; `page` is in conftest.py)
 from test_api_sessions import wait_status
 
 pytest_plugins = ("conftest_api",)
-
-
-@pytest.fixture
-def page(chromium: Any) -> Iterator[Page]:  # noqa: F811
-    p = Page(chromium)
-    yield p
-    p.close()
 
 
 def test_dashboard_runs_a_registration_and_accepts_it(page: Page, server: ServerProcess, api: httpx.Client) -> None:

@@ -10,26 +10,21 @@ from typing import Any
 
 import httpx
 import pytest
-from api_server import ADMIN_PASSWORD, ServerProcess
-from browser import Page, chromium  # noqa: F401  (a fixture)
-from test_api_sessions import wait_status
+from api_server import ADMIN_PASSWORD, ServerProcess, running_session
+from browser import Page, chromium, open_page  # noqa: F401  (a fixture)
 from test_web_traces import uplot  # noqa: F401  (a fixture)
 
 from app.core.paths import REPO_ROOT
 
 pytest_plugins = ("conftest_api",)
 SHOTS = REPO_ROOT / "artifacts" / "screenshots"
-ENDED = ("finished", "failed", "safe_state")
-BUSY = {"patient_id": 1, "scenario": "exp3", "realtime": False, "duration_s": 3600.0, "rate_hz": 200.0}
 PATIENT = ("screens-patient", "a-long-patient-pw")
 
 
 @pytest.fixture
 def page(chromium: Any, uplot: None) -> Iterator[Page]:  # noqa: F811
-    p = Page(chromium)
-    p.context.set_default_timeout(120000)  # a loaded machine: generous, never a fixed sleep
-    yield p
-    p.close()
+    with open_page(chromium, timeout_ms=120000) as p:  # a loaded machine: generous, never a fixed sleep
+        yield p
 
 
 def shot(what: Any, name: str, full_page: bool = False) -> None:
@@ -46,28 +41,19 @@ def test_screenshots_of_the_dashboard_session_screen_patient_screen_and_a_report
     made = api.post("/api/users", json={"username": PATIENT[0], "password": PATIENT[1], "role": "patient",
                                         "patient_id": 1})  # fmt: skip
     assert made.status_code in (201, 409), made.text
-    sid = api.post("/api/sessions", json=BUSY).json()["id"]
-    assert api.post(f"/api/sessions/{sid}/start").status_code == 200
-    try:
+    with running_session(api) as sid:
         page.page.goto(f"{server.url}/patient/{sid}")
         page.login("clinician", ADMIN_PASSWORD)
         page.page.locator("#controls #stop").wait_for(state="visible")
         # a few seconds of traces (a loaded machine simulates slower than real time)
         page.page.wait_for_function("(window.cuffguardView.traces || {}).points > 12", timeout=120000)
         shot(page.page, "session-screen")
-        patient = Page(page.context.browser)
-        patient.context.set_default_timeout(120000)
-        try:
+        with open_page(page.context.browser, timeout_ms=120000) as patient:
             patient.page.goto(f"{server.url}/patient/{sid}")
             patient.login(*PATIENT)
             patient.page.wait_for_function("window.cuffguardView && window.cuffguardView.messages > 20", timeout=120000)
             assert patient.page.locator("#controls").is_hidden() and patient.page.locator("#traces").is_hidden()
             shot(patient.page, "patient-screen")
-        finally:
-            patient.close()
-    finally:
-        api.post(f"/api/sessions/{sid}/stop")
-        wait_status(api, sid, ENDED)
     page.page.goto(f"{server.url}/?patient=1")
     page.page.wait_for_selector("#patient-title:text('(patient 1)')")
     page.page.wait_for_function("document.getElementById('zones-image').naturalWidth > 100")

@@ -13,17 +13,13 @@ from typing import Any
 import httpx
 import pytest
 from accessibility import axe_source, inject, serious_violations  # noqa: F401  (a fixture)
-from api_server import ADMIN_PASSWORD, ServerProcess
-from browser import Page, chromium  # noqa: F401  (a fixture)
-from test_api_sessions import wait_status
+from api_server import ADMIN_PASSWORD, ServerProcess, running_session
+from browser import Page, chromium, open_page  # noqa: F401  (a fixture)
 from test_web_csp import RECORD, violations, wait_until
 
 from app.core.paths import REPO_ROOT, web_libs_dir
 
 pytest_plugins = ("conftest_api",)
-ENDED = ("finished", "failed", "safe_state")
-# simulated as fast as it goes and stopped by the test: exp3 meets a zone near 1.8 s of session time
-BUSY = {"patient_id": 1, "scenario": "exp3", "realtime": False, "duration_s": 3600.0, "rate_hz": 200.0}
 TENDON_COLOURS = ([0x56, 0xB4, 0xE9], [0xE6, 0x9F, 0x00], [0x2F, 0xD3, 0x9B], [0xCC, 0x79, 0xA7])  # web/traces.js
 
 
@@ -37,20 +33,16 @@ def uplot() -> None:
 
 @pytest.fixture
 def page(chromium: Any, axe_source: str, uplot: None) -> Iterator[Page]:  # noqa: F811
-    p = Page(chromium, enforce_csp=True)
-    p.context.add_init_script(RECORD)
-    inject(p.page, axe_source)
-    yield p
-    p.close()
+    with open_page(chromium, enforce_csp=True, init_scripts=(RECORD,)) as p:
+        inject(p.page, axe_source)
+        yield p
 
 
 @pytest.fixture
 def running(api: httpx.Client) -> Iterator[int]:
-    sid = api.post("/api/sessions", json=BUSY).json()["id"]
-    assert api.post(f"/api/sessions/{sid}/start").status_code == 200
-    yield sid
-    api.post(f"/api/sessions/{sid}/stop")
-    wait_status(api, sid, ENDED)
+    """api_server.BUSY, running: exp3 meets a zone near 1.8 s of session time."""
+    with running_session(api) as sid:
+        yield sid
 
 
 def colours_drawn(page: Page, selector: str) -> list[list[int]]:

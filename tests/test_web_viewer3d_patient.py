@@ -10,22 +10,17 @@ from typing import Any
 
 import httpx
 import pytest
-from api_server import ServerProcess
-from browser import Page, chromium  # noqa: F401  (a fixture)
-from test_api_sessions import wait_status
+from api_server import ServerProcess, running_session
+from browser import Page, chromium, open_page  # noqa: F401  (a fixture)
 
 pytest_plugins = ("conftest_api",)
-ENDED = ("finished", "failed", "safe_state")
-BUSY = {"patient_id": 1, "scenario": "exp3", "realtime": False, "duration_s": 3600.0, "rate_hz": 200.0}
 PATIENT = ("viewer-patient", "a-long-patient-pw")
 
 
 @pytest.fixture
 def page(chromium: Any) -> Iterator[Page]:  # noqa: F811
-    p = Page(chromium)
-    p.context.set_default_timeout(120000)  # a loaded machine: generous, never a fixed sleep
-    yield p
-    p.close()
+    with open_page(chromium, timeout_ms=120000) as p:  # a loaded machine: generous, never a fixed sleep
+        yield p
 
 
 def test_the_patients_3d_view_opens_with_viser_s_panel_minimized(
@@ -34,9 +29,7 @@ def test_the_patients_3d_view_opens_with_viser_s_panel_minimized(
     made = api.post("/api/users", json={"username": PATIENT[0], "password": PATIENT[1], "role": "patient",
                                         "patient_id": 1})  # fmt: skip
     assert made.status_code in (201, 409), made.text
-    sid = api.post("/api/sessions", json=BUSY).json()["id"]
-    assert api.post(f"/api/sessions/{sid}/start").status_code == 200
-    try:
+    with running_session(api) as sid:
         page.page.goto(f"{server.url}/patient/{sid}")
         page.login(*PATIENT)
         page.page.get_by_role("button", name="Show the 3D view").click()
@@ -61,7 +54,4 @@ def test_the_patients_3d_view_opens_with_viser_s_panel_minimized(
         expanded = frame.locator("[aria-expanded=true]").count()
         assert width >= 0.9 * box["width"], (width, box["width"])  # the panel a rail at most, the scene full width
         assert expanded == 0  # no panel of viser's open (an expanded one says aria-expanded=true)
-    finally:
-        api.post(f"/api/sessions/{sid}/stop")
-        wait_status(api, sid, ENDED)
     assert page.external == [], page.external
