@@ -9,6 +9,7 @@ import { registrationPanel, registrationText } from "/web/registration.js";
 import { patientList } from "/web/patient_list.js";
 import { showPatientHome } from "/web/patient_home.js";
 import { plansPanel } from "/web/plans.js";
+import { followSections } from "/web/sections_nav.js";
 
 let options = null; // GET /api/options: the names and bounds the server validates with (applyOptions)
 let selected = null; // the open patient's record
@@ -708,6 +709,7 @@ async function start() {
   out.hidden = false;
   out.onclick = logout;
   $("#main").hidden = false;
+  followSections($("#dashboard-nav")); // each link shown while its section is (web/sections_nav.js)
   ownPasswordForm($("#own-password-form"), { onChanged: () => setTimeout(logout, 2500) });
   setClinicZone((await api("/api/options")).clinic_timezone); // the times shown: in the clinic's zone
   document.querySelectorAll("[data-clinic-zone]").forEach((e) => (e.textContent = clinicZoneName()));
