@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import signal
 
 from app.cli.common import UsageError, finite_float
 from app.cli.session import load_profile
@@ -51,6 +52,10 @@ def cmd_fri_emulate(args: argparse.Namespace) -> int:
         raise UsageError(str(exc)) from exc
     backend = MujocoBackend.from_profile(profile, args.scenario, 1000.0 / period, seed=args.seed)
     emulator = FriEmulator(backend, args.client, period, faults, bind_host=args.bind, monitor_only=args.monitor_only)
+    # Ctrl-C (SIGINT) ends the run with its report. A process started with SIGINT ignored (a background job of a
+    # non-interactive shell, nohup) inherits that and Python installs no handler: the emulator then ran its whole
+    # duration (found: every FRI session test of a test run started with nohup timed out waiting for it)
+    signal.signal(signal.SIGINT, signal.default_int_handler)
     try:
         if not args.json:
             host, port = emulator.address
