@@ -12,7 +12,7 @@ from typing import Any
 import httpx
 import pytest
 from api_server import ADMIN_PASSWORD, ServerProcess, login
-from browser import Page, chromium  # noqa: F401  (a fixture)
+from browser import Page, chromium, open_page  # noqa: F401  (a fixture)
 
 SHOTS = Path(__file__).resolve().parents[1] / "artifacts" / "screenshots"
 PASSWORD = "a long enough pass phrase"
@@ -34,10 +34,8 @@ def api(server: ServerProcess) -> Iterator[httpx.Client]:
 
 @pytest.fixture
 def page(chromium: Any) -> Iterator[Page]:  # noqa: F811
-    p = Page(chromium)
-    p.context.set_default_timeout(60000)  # a loaded machine: generous, never a fixed sleep
-    yield p
-    p.close()
+    with open_page(chromium, timeout_ms=60000) as p:  # a loaded machine: generous, never a fixed sleep
+        yield p
 
 
 def _visible_links(page: Page, nav: str) -> list[str]:
