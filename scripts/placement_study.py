@@ -72,6 +72,9 @@ from scipy.optimize import minimize
 
 REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO))
+sys.path.insert(0, str(REPO / "scripts"))  # the explore runs' own seed-list argument
+
+from explore_seeds import seeds  # noqa: E402
 
 from controller.backends.exercises import EXERCISES  # noqa: E402
 from controller.backends.scenarios import get_scenario  # noqa: E402
@@ -391,15 +394,6 @@ def table(rows: Sequence[Row]) -> str:
             f"| {100 * r.rom_reached:.0f} | {r.search_score:.1f} | {r.worst_neighbour_score:.1f} |"
         )
     return "\n".join(lines)
-
-
-def seeds(text: str) -> list[int]:
-    """'0-9' or '0,3,5' -> the seeds."""
-    out: list[int] = []
-    for part in text.split(","):
-        lo, _, hi = part.partition("-")
-        out.extend(range(int(lo), int(hi or lo) + 1))
-    return out
 
 
 def floats(text: str) -> list[float]:
