@@ -402,3 +402,37 @@ def test_through_the_proxy_with_the_sessions_rules(live_server: ServerProcess) -
         wait_status(api, sid, ("finished",))
         assert refused_with(f"{url}?token={token}") == 409  # ended: its log, not live
     assert token not in live_server.output() and "foxglove?token=[redacted]" in live_server.output()  # the log hides it
+
+
+def values_of(data: Any) -> Iterator[Any]:
+    """Every scalar of a JSON document."""
+    if isinstance(data, dict):
+        for value in data.values():
+            yield from values_of(value)
+    elif isinstance(data, list):
+        for value in data:
+            yield from values_of(value)
+    else:
+        yield data
+
+
+def test_a_session_says_while_it_is_served_live_and_never_its_port(live_server: ServerProcess) -> None:
+    with login(live_server.url) as api:
+        sid = api.post("/api/sessions", json={**DEMO, "duration_s": 60.0}).json()["id"]
+        assert api.get(f"/api/sessions/{sid}").json()["foxglove_live"] is False  # created: nothing to watch yet
+        assert api.post(f"/api/sessions/{sid}/start").status_code == 200
+        try:
+            wait_status(api, sid, ("running",))
+            port = json.loads((live_server.data_dir / "sessions" / f"{sid}.json").read_text())["foxglove_port"]
+            answers = {"read": api.get(f"/api/sessions/{sid}").json(),
+                       "listed": next(s for s in api.get("/api/sessions").json() if s["id"] == sid)}  # fmt: skip
+            assert api.post(f"/api/sessions/{sid}/pause").status_code == 200
+            answers["paused"] = wait_status(api, sid, ("paused",))  # the relay serves it paused too
+            for what, row in answers.items():
+                assert row["foxglove_live"] is True, (what, row["status"])
+                assert "foxglove_port" not in row and port not in list(values_of(row)), what  # the loopback port
+                assert not any(isinstance(v, str) and str(port) in v for v in values_of(row)), what
+        finally:
+            api.post(f"/api/sessions/{sid}/stop")
+        ended = wait_status(api, sid, ("finished",))
+        assert ended["foxglove_live"] is False  # its log now, no longer live

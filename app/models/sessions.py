@@ -115,3 +115,7 @@ class SessionPublic(SessionBase):
     range_of_motion: PatientRangeOfMotion | None = Field(
         default=None, description="its range of motion: the patient's, narrowed by the plan's (null: older records)"
     )
+    foxglove_live: bool = Field(
+        description="served live to Foxglove now, at the WebSocket /api/sessions/{id}/foxglove: started by a server"
+        " with --foxglove-live and active (running, paused or stopping); false otherwise"
+    )

@@ -37,12 +37,20 @@ def log_path(data_dir: Path, session_id: int) -> Path:
     return sessions_dir(data_dir) / f"{int(session_id)}.mcap"
 
 
+def foxglove_port(row: SessionRecord) -> int | None:
+    """The loopback port of the session's live Foxglove server (a server with --foxglove-live gives it one at
+    start), or None: never served live. Only the relay (app/api/routes/foxglove_proxy.py) uses the number."""
+    port = (row.config or {}).get("foxglove_port")
+    return port if isinstance(port, int) and not isinstance(port, bool) else None
+
+
 def to_public(row: SessionRecord, summary: dict[str, Any] | None = None) -> SessionPublic:
     data = {**row.request, "map_id": row.map_id}
     data.update(
         id=row.id, robot=row.robot, status=row.status, reason=row.reason, unresponsive=row.unresponsive,
         exit_code=row.exit_code, created_by=row.created_by, created_at=row.created_at, started_at=row.started_at,
         finished_at=row.finished_at, summary=summary,
+        foxglove_live=foxglove_port(row) is not None and row.status in ACTIVE,  # as the relay accepts it
     )  # fmt: skip
     return SessionPublic.model_validate(data)
 

@@ -24,6 +24,7 @@ from app.api.routes.sessions import readable
 from app.api.socket_relay import check_origin, open_upstream, refuse, relay, request_token
 from app.core.errors import Conflict, NotFound, ServiceError
 from app.models.sessions import ACTIVE
+from app.store.sessions import foxglove_port
 
 router = APIRouter(prefix="/api/sessions", tags=["foxglove"])
 
@@ -35,8 +36,8 @@ def _authorize(context: AppContext, token: str | None, session_id: int) -> int:
         if not 1 <= session_id <= MAX_ID:
             raise NotFound(f"no session {session_id}", field="session_id")
         row = readable(db, session_id, user)
-        port = (row.config or {}).get("foxglove_port")
-        if not isinstance(port, int):
+        port = foxglove_port(row)
+        if port is None:
             raise Conflict(f"session {session_id} is not served live to Foxglove (started without --foxglove-live)")
         if row.status not in ACTIVE:
             log = f"/api/sessions/{session_id}/log"
