@@ -1,4 +1,4 @@
-"""Pause, resume and stop never wait for a worker of the shared thread pool (where logins, the store and every `def`
+"""Pause, resume, stop and a running session's new threshold never wait for a worker of the shared thread pool (where logins, the store and every `def`
 route run): the app in this process, with that pool's only worker held, still answers them. And the password
 pool runs at most its workers' hashes at once, refusing (429) beyond its queue."""
 
@@ -51,8 +51,15 @@ async def _held_shared_pool(tmp: Path) -> dict[str, int]:
                 for name in ("pause", "resume", "stop"):  # no such session: the lane's own checks answer 404
                     answer = await asyncio.wait_for(client.post(f"/api/sessions/999/{name}", headers=headers), 30)
                     codes[name] = answer.status_code
+                threshold = await asyncio.wait_for(
+                    client.put("/api/sessions/999/threshold", headers=headers, json={"overall_percent": 2.0}), 30
+                )
+                codes["threshold"] = threshold.status_code
                 no_token = await asyncio.wait_for(client.post("/api/sessions/999/stop"), 30)
                 codes["no token"] = no_token.status_code
+                for body in ({"overall_percent": 2.0}, {"overall_percent": "lots"}, {}):  # 401 before any 422
+                    anonymous = await asyncio.wait_for(client.put("/api/sessions/999/threshold", json=body), 30)
+                    codes[f"no token, threshold {body}"] = anonymous.status_code
             finally:
                 release.set()
                 await holder
@@ -63,7 +70,17 @@ async def _held_shared_pool(tmp: Path) -> dict[str, int]:
 
 def test_the_session_commands_are_answered_with_the_shared_pool_held(tmp_path: Path) -> None:
     codes = _in_a_thread(lambda: _held_shared_pool(tmp_path))
-    assert codes == {"pause": 404, "resume": 404, "stop": 404, "no token": 401, "held": 1}
+    assert codes == {
+        "pause": 404,
+        "resume": 404,
+        "stop": 404,
+        "threshold": 404,
+        "no token": 401,
+        "no token, threshold {'overall_percent': 2.0}": 401,
+        "no token, threshold {'overall_percent': 'lots'}": 401,
+        "no token, threshold {}": 401,
+        "held": 1,
+    }
 
 
 def test_the_password_pool_bounds_concurrent_hashes_and_its_queue() -> None:

@@ -8,9 +8,12 @@ on the event loop), and run their work (the token's account and role, the comman
 safety lane (AppContext.safety_lane: two threads of their own). The checks are the same functions the other
 routes' dependencies call: get_current_user, then the session operator's role check.
 
-A running session's threshold (PUT /api/sessions/{id}/threshold, app/api/routes/sessions.py) is not here: its
-body is validated before the endpoint runs, so in this lane a patient's malformed body would get 422 before the
-role check's 403. Logins no longer take the shared pool's workers (app/core/password_pool.py).
+A running session's new threshold (PUT /api/sessions/{id}/threshold) is a safety change too (a lowered threshold
+widens the zones the patient is guided out of), so it is here as well. FastAPI validates a body after the
+route's dependencies and before its endpoint: the role check is therefore an async dependency that runs in the
+lane (`_lane_operator`), so that a patient's or an anonymous client's body, malformed or not, gets its 403 or 401
+first, as on every other route; the endpoint then checks again in the lane with the change (the account may have
+been deactivated in between). Logins no longer take the shared pool's workers (app/core/password_pool.py).
 """
 
 from __future__ import annotations
@@ -25,6 +28,7 @@ from sqlalchemy.orm import Session
 from app.api.context import AppContext
 from app.api.deps import SessionId, bearer_scheme, get_current_user, session_operator
 from app.models.sessions import SessionPublic
+from app.models.threshold import ThresholdBase
 from app.sessions.supervisor import SessionSupervisor
 from app.store import sessions
 from app.store.tables import SessionRecord
@@ -57,6 +61,17 @@ def _command(command: Command) -> Action:
 Token = Annotated[str | None, Depends(bearer_scheme)]
 
 
+def _check_operator(context: AppContext, token: str | None) -> None:
+    with context.sessions() as db:
+        session_operator(get_current_user(context, db, token))
+
+
+async def _lane_operator(request: Request, token: Token) -> None:
+    """401/403 before the body is validated (a dependency), checked on the safety lane, not the shared pool."""
+    context: AppContext = request.app.state.context
+    await asyncio.get_running_loop().run_in_executor(context.safety_lane, _check_operator, context, token)
+
+
 @router.post("/{session_id}/pause", response_model=SessionPublic, responses={409: {"description": "not running"}})
 async def pause_session(session_id: SessionId, request: Request, token: Token) -> SessionPublic:
     """Hold the arm's pose (high stiffness) without ending the session."""
@@ -74,3 +89,22 @@ async def stop_session(session_id: SessionId, request: Request, token: Token) ->
 async def resume_session(session_id: SessionId, request: Request, token: Token) -> SessionPublic:
     """Back to patient-led motion."""
     return await _in_lane(request, token, session_id, _command(Command.RESUME))
+
+
+@router.put(
+    "/{session_id}/threshold",
+    response_model=SessionPublic,
+    responses={409: {"description": "not active"}},
+    dependencies=[Depends(_lane_operator)],
+)
+async def change_threshold(
+    session_id: SessionId, threshold: ThresholdBase, request: Request, token: Token
+) -> SessionPublic:
+    """A new threshold for the running (or paused) session: the control process computes its zones off the
+    loop and fades the new safety field in over 1 s. The patient's own threshold (and its history) is set at
+    PUT /api/patients/{id}/threshold."""
+
+    def change(supervisor: SessionSupervisor, db: Session, row: SessionRecord) -> None:
+        supervisor.set_threshold(db, row, threshold)
+
+    return await _in_lane(request, token, session_id, change)

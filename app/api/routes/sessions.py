@@ -1,6 +1,6 @@
 """Sessions: create, list, read, and run them (start, pause, resume, stop, a new threshold). The supervisor
-(app/sessions/supervisor.py) runs each as its own control process. Pause, resume and stop
-are in app/api/routes/session_safety.py (the safety lane)."""
+(app/sessions/supervisor.py) runs each as its own control process. Pause, resume, stop and a running session's
+new threshold are in app/api/routes/session_safety.py (the safety lane)."""
 
 from __future__ import annotations
 
@@ -12,7 +12,6 @@ from app.api.deps import MAX_ID, ContextDep, CurrentUser, DbDep, SessionId, Sess
 from app.core.errors import Forbidden
 from app.models.ids import ID_TEXT
 from app.models.sessions import SessionCreate, SessionPublic
-from app.models.threshold import ThresholdBase
 from app.store import sessions
 from app.store.tables import SessionRecord, User
 
@@ -75,16 +74,4 @@ def start_session(session_id: SessionId, _: SessionOperator, context: ContextDep
     """Launch the control process. 409 if the session is not `created` or its robot runs another session."""
     row = sessions.get_session(db, session_id)
     context.supervisor.launch(db, row)
-    return sessions.to_public(row)
-
-
-@router.put("/{session_id}/threshold", response_model=SessionPublic, responses={409: {"description": "not active"}})
-def change_threshold(
-    session_id: SessionId, threshold: ThresholdBase, _: SessionOperator, context: ContextDep, db: DbDep
-) -> SessionPublic:
-    """A new threshold for the running (or paused) session: the control process computes its zones off the
-    loop and fades the new safety field in over 1 s. The patient's own threshold (and its history) is set at
-    PUT /api/patients/{id}/threshold."""
-    row = sessions.get_session(db, session_id)
-    context.supervisor.set_threshold(db, row, threshold)
     return sessions.to_public(row)
