@@ -1,6 +1,7 @@
 """Automated accessibility checks in the browser tests: axe-core (Deque's engine, the one browsers' own audits
 build on), installed from the npm registry at test time into .cache/axe-core (never copied into the project),
-injected into a page before its own scripts, run on the page as the user sees it.
+injected into a page before its own scripts, run on the page as the user sees it. One worker installs it at a time
+(tests/cache_lock.py).
 
 `axe_source` is a session fixture: the engine's code, or a skip (a failure under CUFFGUARD_REQUIRE_BROWSER, as
 for Chromium) when npm or the registry is not reachable. `serious_violations(page)` gives the rules broken at
@@ -16,6 +17,7 @@ from pathlib import Path
 from typing import Any
 
 import pytest
+from cache_lock import cache_lock
 
 AXE_VERSION = "4.14.1"  # npm's axe-core; bump it with a look at its changelog's new rules
 CACHE = Path(__file__).resolve().parents[1] / ".cache" / "axe-core"
@@ -24,18 +26,19 @@ CACHE = Path(__file__).resolve().parents[1] / ".cache" / "axe-core"
 @pytest.fixture(scope="session")
 def axe_source() -> str:
     script = CACHE / "node_modules" / "axe-core" / "axe.min.js"
-    if not script.is_file():
-        npm = shutil.which("npm")
-        if npm is None:
-            _unavailable("no npm to install axe-core from the registry (apt-get install npm)")
-        CACHE.mkdir(parents=True, exist_ok=True)
-        done = subprocess.run(
-            [npm, "install", "--no-audit", "--no-fund", "--silent", "--prefix", str(CACHE), f"axe-core@{AXE_VERSION}"],
-            capture_output=True, text=True, timeout=300,
-        )  # fmt: skip
-        if done.returncode != 0 or not script.is_file():
-            _unavailable(f"npm install axe-core@{AXE_VERSION} failed: {done.stderr.strip()[-400:]}")
-    return script.read_text(encoding="utf-8")
+    with cache_lock(CACHE):  # one install at a time (pytest-xdist workers); the others find it done
+        if not script.is_file():
+            npm = shutil.which("npm")
+            if npm is None:
+                _unavailable("no npm to install axe-core from the registry (apt-get install npm)")
+            CACHE.mkdir(parents=True, exist_ok=True)
+            done = subprocess.run(
+                [npm, "install", "--no-audit", "--no-fund", "--silent", "--prefix", str(CACHE),
+                 f"axe-core@{AXE_VERSION}"], capture_output=True, text=True, timeout=300,
+            )  # fmt: skip
+            if done.returncode != 0 or not script.is_file():
+                _unavailable(f"npm install axe-core@{AXE_VERSION} failed: {done.stderr.strip()[-400:]}")
+        return script.read_text(encoding="utf-8")
 
 
 def _unavailable(message: str) -> None:

@@ -3,6 +3,18 @@
 The product must not need the reference data at run time (a fresh install has no ../shared), so every
 test that uses it skips with a message saying where it looked; with CUFFGUARD_REQUIRE_REFERENCE=1 (CI, .ci/run)
 it fails instead, so that CI never passes by skipping the validation against the reference data.
+
+The marker `exclusive_cpu` (registered in pyproject.toml): scripts/test.sh runs the tests in two passes, first
+every other test on 2 workers (pytest-xdist, `-n 2 --dist loadfile`: a test file's tests on one worker, each
+worker with its own session fixtures, servers and temp folders), then the `exclusive_cpu` tests serially, with the
+2 cores to themselves. A new test must carry it (`pytestmark = pytest.mark.exclusive_cpu` for a file, or
+`@pytest.mark.exclusive_cpu` on the test, with a comment saying why) when what it asserts depends on real time, so
+that a CPU-bound test on the other worker could make it fail: a real-time session that must not miss its deadlines
+(the API's and the command line's sessions are real time unless asked otherwise: `"realtime": False`, `--fast`),
+a rate or latency of real time (messages per wall-clock second, an answer within 1 ms), a bound on
+`time.perf_counter()` or `time.monotonic()` that a busy neighbour could exceed (tens of milliseconds; not a
+timeout of seconds that only guards against a hang), FRI over UDP at its send period. A test of a simulated
+session (as fast as it goes), of a timeout of seconds or of anything without a clock does not carry it.
 """
 
 from __future__ import annotations

@@ -62,6 +62,7 @@ def live_two_seconds(api: httpx.Client, server: ServerProcess) -> tuple[int, lis
     raise AssertionError("the machine is too loaded for a real-time session")
 
 
+@pytest.mark.exclusive_cpu  # a real-time session (its deadlines) and messages per wall-clock second
 def test_live_telemetry_of_a_real_time_session(api: httpx.Client, server: ServerProcess) -> None:
     sid, messages, wall = live_two_seconds(api, server)
     assert FIELDS <= set(messages[0]) and len(messages[0]["alpha"]) == 3 and messages[0]["state"] == "running"

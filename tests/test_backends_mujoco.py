@@ -137,6 +137,7 @@ def test_the_sim_compensates_the_robots_gravity_like_the_model() -> None:
     np.testing.assert_allclose(state.tau_measured, b.robot.gravity(state.q), atol=1e-9)
 
 
+@pytest.mark.exclusive_cpu  # a bound on time.perf_counter()
 def test_realtime_sleeps_to_the_wall_clock() -> None:
     b = MujocoBackend.from_profile(DEMO, "passive", 500.0, realtime=True)
     t0 = time.perf_counter()

@@ -231,6 +231,7 @@ def test_a_dead_log_writer_enters_the_safe_state(tmp_path: Path) -> None:
     assert outcome.duration_s < 2.5  # held and stopped soon after the writer died
 
 
+@pytest.mark.exclusive_cpu  # real time: a busy neighbour adds misses of its own, and the 1.5 s bound is wall time
 def test_deadline_misses_enter_the_safe_state(tmp_path: Path) -> None:
     cfg = config(tmp_path, realtime=True, duration_s=5.0, max_consecutive_misses=5)
 

@@ -7,12 +7,15 @@ import threading
 import time
 from pathlib import Path
 
+import pytest
+
 from controller.control.zone_swap import ZoneSwapper
 from controller.maps import StrainMapSet
 
 DEMO = Path(__file__).resolve().parents[1] / "profiles" / "demo" / "strainmaps.npz"
 
 
+@pytest.mark.exclusive_cpu  # "at once" is within 50 ms of time.perf_counter()
 def test_take_returns_at_once_while_the_helper_starts() -> None:
     swapper = ZoneSwapper(StrainMapSet.load(DEMO), "mvee")
     held, release = threading.Event(), threading.Event()

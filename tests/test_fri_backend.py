@@ -263,6 +263,7 @@ def test_bad_commands_are_refused_and_nothing_is_sent(link: tuple[FriBackend, Ro
         backend.send_command(np.zeros(7))
 
 
+@pytest.mark.exclusive_cpu  # "answered at once" is within 1 ms of wall time: a busy neighbour's time slice is longer
 def test_lateness_is_the_time_from_the_message_to_its_answer(link: tuple[FriBackend, Robot]) -> None:
     backend, robot = link
     connect(backend, robot)

@@ -48,6 +48,10 @@ from controller.backends.fri.protocol import (
 )
 from controller.robot.model import RobotModel
 
+# emulated sessions over UDP at a 5 ms send period (answers on time, late, latencies): alone on the cores; the
+# policy tests without a network take milliseconds
+pytestmark = pytest.mark.exclusive_cpu
+
 REPO = Path(__file__).resolve().parents[1]
 PROFILE = json.loads((REPO / "profiles" / "demo" / "patient.json").read_text())
 PERIOD_MS = 5

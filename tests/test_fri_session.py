@@ -33,6 +33,8 @@ from api_server import ServerProcess, login
 from controller.control.log_reader import read_log, summarize
 
 pytest_plugins = ("conftest_api",)
+# real-time FRI sessions over UDP at a 4 ms send period, the emulator under SCHED_FIFO: alone on the cores
+pytestmark = pytest.mark.exclusive_cpu
 
 REPO = Path(__file__).resolve().parents[1]
 PERIOD_MS = 4

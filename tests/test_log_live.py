@@ -38,6 +38,9 @@ from controller.logs import open_log
 SCENE: dict[str, type[Message]] = {"/tf": FrameTransforms, "/arm/actual": PoseInFrame, "/scene/arm": SceneUpdate,
          "/scene/robot": SceneUpdate, "/scene/strain_sphere": SceneUpdate}  # fmt: skip
 LOOPBACK = "0100007F"  # 127.0.0.1 in /proc/net/tcp
+# real-time sessions (200 Hz, the wall clock gives the clients their time) that must end by their duration, not
+# in the safe state for deadline misses: alone on the cores (the two tests without a session take a second)
+pytestmark = pytest.mark.exclusive_cpu
 
 
 def free_port() -> int:

@@ -13,6 +13,7 @@ from typing import Any
 
 import numpy as np
 import pytest
+from cache_lock import cache_lock
 from mcap.reader import make_reader
 from mcap_protobuf.decoder import DecoderFactory
 
@@ -275,15 +276,16 @@ def test_foxglove_s_own_mcap_reader_opens_the_log_and_decodes_the_scene(new_log:
     if node is None or npm is None:
         pytest.skip("no node and npm (apt-get install npm) for Foxglove's TypeScript MCAP reader")
     cache = Path(__file__).parents[1] / ".cache" / "foxglove-reader"
-    cache.mkdir(parents=True, exist_ok=True)
-    if not (cache / "node_modules" / "@mcap" / "core").is_dir():
-        done = subprocess.run([npm, "install", "--no-audit", "--no-fund", "--silent", "--prefix", str(cache),
-                               *(f"{k}@{v}" for k, v in MCAP_TS.items())],
-                              capture_output=True, text=True, timeout=300)  # fmt: skip
-        if done.returncode != 0:
-            pytest.skip(f"npm install failed: {done.stderr.strip()[-300:]}")
-    script = cache / "read_log.mjs"  # beside its node_modules, so that its imports resolve
-    shutil.copy(Path(__file__).parent / "foxglove_reader" / "read_log.mjs", script)
+    with cache_lock(cache):  # one install at a time (pytest-xdist workers, another test run)
+        cache.mkdir(parents=True, exist_ok=True)
+        if not (cache / "node_modules" / "@mcap" / "core").is_dir():
+            done = subprocess.run([npm, "install", "--no-audit", "--no-fund", "--silent", "--prefix", str(cache),
+                                   *(f"{k}@{v}" for k, v in MCAP_TS.items())],
+                                  capture_output=True, text=True, timeout=300)  # fmt: skip
+            if done.returncode != 0:
+                pytest.skip(f"npm install failed: {done.stderr.strip()[-300:]}")
+        script = cache / "read_log.mjs"  # beside its node_modules, so that its imports resolve
+        shutil.copy(Path(__file__).parent / "foxglove_reader" / "read_log.mjs", script)
     done = subprocess.run([node, str(script), str(new_log)], capture_output=True, text=True, timeout=300)
     assert done.returncode == 0, done.stderr
     report = json.loads(done.stdout)

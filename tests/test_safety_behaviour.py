@@ -585,7 +585,10 @@ if __name__ == "__main__":
 """
 
 
-@pytest.mark.parametrize("whole_group", [False, True])
+# whole_group: the writer must have kept up with the session to within its 0.25 s flush interval, which a busy
+# neighbour can stop it doing (seen once in a serial run on the loaded machine: 375 of 751 ticks lost); the other
+# case waits for the writer
+@pytest.mark.parametrize("whole_group", [False, pytest.param(True, marks=pytest.mark.exclusive_cpu)])
 def test_a_kill_loses_at_most_the_last_quarter_second_of_the_log(tmp_path: Path, whole_group: bool) -> None:
     log_path, out = tmp_path / "killed.mcap", tmp_path / "at_kill.json"
     script = tmp_path / "killed_session.py"
@@ -617,6 +620,7 @@ def test_a_kill_loses_at_most_the_last_quarter_second_of_the_log(tmp_path: Path,
 # Telemetry never blocks: a listener that is bound but never reads
 
 
+@pytest.mark.exclusive_cpu  # bounds on the time.perf_counter() of each publish
 def test_telemetry_to_a_listener_that_never_reads_never_blocks() -> None:
     listener = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
     listener.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, 4096)  # full after a couple of messages
