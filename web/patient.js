@@ -7,6 +7,7 @@
 
 import { api, ApiError, token, withLogin } from "/web/common.js";
 import { startTraces, traceStats } from "/web/traces.js";
+import { foxglovePanel, planPanel } from "/web/session_panels.js";
 
 const sessionId = Number(location.pathname.split("/").filter(Boolean).pop());
 const canvas = document.getElementById("map");
@@ -50,6 +51,9 @@ const KEEP = 600;
 let lastDrawn = null;
 window.cuffguardView = stats;
 let pushTrace = null; // the clinician's live traces (web/traces.js): started with the controls, never for a patient
+// the clinician's plan and Foxglove panels (web/session_panels.js): shown with the controls, never for a patient
+const foxglove = foxglovePanel(document.getElementById("foxglove-panel"), sessionId);
+let clinicianPanels = false;
 
 let view = null; // the SessionView
 let zonesVersion = null;
@@ -333,6 +337,7 @@ function reasonText(reason) {
 function showEnded(row) {
   stats.ended = true;
   document.getElementById("controls").hidden = true; // nothing left to command
+  foxglove.show(null); // its log now, not live
   const banner = document.getElementById("banner");
   banner.className = "banner stopped";
   banner.textContent = `Session ended: ${row.status}${row.reason ? ` (${row.reason})` : ""}`;
@@ -380,6 +385,7 @@ function onMessage(m) {
   }
   updateReadout(m);
   updateControls(m.state, true);
+  if (stats.messages === 1 && clinicianPanels && session.status === "created") refreshSession(); // started since
   if (pushTrace) pushTrace(m);
 }
 
@@ -417,9 +423,21 @@ async function command(button, what) {
   }
 }
 
+/** The session record again (its status, whether it is served live): the Foxglove panel follows it. */
+async function refreshSession() {
+  session = await api(`/api/sessions/${sessionId}`);
+  if (clinicianPanels && !stats.ended) foxglove.show(session);
+  return session;
+}
+
 async function offerControls() {
   const me = await api("/api/users/me");
-  if (!["clinician", "service"].includes(me.role) || stats.ended) return;
+  if (!["clinician", "service"].includes(me.role)) return;
+  clinicianPanels = true;
+  planPanel(document.getElementById("plan-panel"), stats).show(session)
+    .catch((e) => (document.getElementById("plan-how").textContent = `The plan could not be read: ${e.message}`));
+  if (stats.ended) return;
+  foxglove.show(session);
   controlsShown = true;
   document.getElementById("controls").hidden = false;
   stats.traces = traceStats;
@@ -455,7 +473,7 @@ function connect() {
   ws.onclose = async (event) => {
     setText("connection", "reconnecting…");
     try {
-      session = await api(`/api/sessions/${sessionId}`);
+      await refreshSession();
     } catch (e) {
       stats.error = e.message;
       setText("connection", e.message);
