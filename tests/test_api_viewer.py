@@ -15,11 +15,14 @@ from api_server import ServerProcess, login, stopped_after
 from test_api_sessions import DEMO, token_of
 from websockets.exceptions import InvalidStatus
 from websockets.sync.client import connect
+from websockets.typing import Subprotocol
+
+from app.core.origins import FOXGLOVE_WEB_APP
 
 pytest_plugins = ("conftest_api",)
 
 FAST = {**DEMO, "realtime": False, "duration_s": 600.0}
-PROTOCOL = [f"viser-v{viser.__version__}"]  # what viser's client asks for
+PROTOCOL = [Subprotocol(f"viser-v{viser.__version__}")]  # what viser's client asks for
 
 
 def listening_addresses(port: int) -> set[str]:
@@ -67,9 +70,13 @@ def test_the_3d_view_is_reached_only_through_the_api_with_the_sessions_rules(
                      open_timeout=10) as ws:  # fmt: skip
             assert ws.subprotocol == PROTOCOL[0]
             assert isinstance(ws.recv(timeout=20), bytes)  # viser's scene, relayed
-        for headers in ({}, {"Cookie": cookie.split(";")[0], "Origin": "http://evil.example"}):
-            with pytest.raises(InvalidStatus):
+        # no cookie; the cookie from a page of another origin, Foxglove's web app's too (allowed by the Foxglove
+        # relay, which takes no cookie: this socket does, and allows no other origin)
+        for headers, status in (({}, 401), ({"Cookie": cookie.split(";")[0], "Origin": "http://evil.example"}, 409),
+                                ({"Cookie": cookie.split(";")[0], "Origin": FOXGLOVE_WEB_APP}, 409)):  # fmt: skip
+            with pytest.raises(InvalidStatus) as refused:
                 connect(socket_url, additional_headers=headers, subprotocols=PROTOCOL, open_timeout=10)
+            assert refused.value.response.status_code == status, headers
         for address in {a for a in socket.gethostbyname_ex(socket.gethostname())[2] if not a.startswith("127.")}:
             with socket.socket() as s, pytest.raises(OSError):  # not on the machine's network address
                 s.settimeout(2)

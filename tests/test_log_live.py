@@ -31,6 +31,9 @@ from websockets.exceptions import ConnectionClosed, InvalidStatus
 from websockets.sync.client import ClientConnection, connect
 from websockets.sync.connection import Connection
 
+from app.core.config import Settings
+from app.core.origins import FOXGLOVE_WEB_APP as WEB_APP
+from app.core.origins import parse_origins
 from controller.control.log_live import SUBPROTOCOL, ChannelSpec, LiveServer
 from controller.control.log_writer import LogWriter
 from controller.logs import open_log
@@ -386,9 +389,14 @@ def test_through_the_proxy_with_the_sessions_rules(live_server: ServerProcess) -
             token = token_of(api)
             assert refused_with(f"{base}/999999/foxglove?token={token}") == 404
             assert refused_with(f"{base}/{waiting}/foxglove?token={token}") == 409
-            assert refused_with(f"{url}?token={token}", additional_headers={"Origin": "http://evil.example"}) == 409
-            with connect_when_up(f"{url}?token={token}") as ws:  # as Foxglove's app opens it
-                client = FoxgloveClient(ws)
+            for origin in ("http://evil.example", "file://", "null", "https://app.foxglove.dev.evil.example"):
+                other = refusal(f"{url}?token={token}", additional_headers={"Origin": origin})  # not allowed
+                assert other.status_code == 409 and "another origin" in json.loads(other.body)["detail"], origin
+            for cookie in (f"cuffguard_viewer={token}", f"token={token}"):  # never a cookie: nothing to borrow
+                for page in ({}, {"Origin": WEB_APP}):
+                    assert refused_with(url, additional_headers={"Cookie": cookie, **page}) == 401, (cookie, page)
+            with connect_when_up(f"{url}?token={token}", additional_headers={"Origin": WEB_APP}) as ws:
+                client = FoxgloveClient(ws)  # as Foxglove's web app opens it (the default allowed origin)
                 client.subscribe()
                 got = client.receive(has_scene)
             check_scene(got)
@@ -439,3 +447,49 @@ def test_a_session_says_while_it_is_served_live_and_never_its_port(live_server: 
             api.post(f"/api/sessions/{sid}/stop")
         ended = wait_status(api, sid, ("finished",))
         assert ended["foxglove_live"] is False  # its log now, no longer live
+
+
+def test_the_origins_allowed_are_a_setting_checked_at_start(tmp_path: Path) -> None:
+    assert Settings.from_env({}).foxglove_origins == (WEB_APP,)  # exactly Foxglove's web app, by default
+    given = "https://App.Foxglove.dev:443, null,file://,http://10.0.0.2:8080,NULL"  # written as browsers send them
+    assert parse_origins(given) == (WEB_APP, "null", "file://", "http://10.0.0.2:8080")
+    assert parse_origins("http://viewer.example:80,https://[::1]:8443") == (
+        "http://viewer.example",
+        "https://[::1]:8443",
+    )
+    bad = {
+        "https://*.foxglove.dev": "no wildcards",
+        "*": "no wildcards",
+        "https://app.foxglove.dev/": "no path, query or fragment; write https://app.foxglove.dev",
+        "https://app.foxglove.dev/studio?x=1": "no path",
+        "app.foxglove.dev": "is not an origin",
+        "https://app.foxglove.dev,,null": "an empty origin",
+        "https://user@app.foxglove.dev": "no user name",
+        "https://app.foxglove.dev:70000": "the port must be 1..65535",
+        "https://app..foxglove.dev": "is not a host name",
+    }
+    for value, message in bad.items():
+        with pytest.raises(ValueError, match="CUFFGUARD_FOXGLOVE_ORIGINS") as refused:
+            Settings.from_env({"CUFFGUARD_FOXGLOVE_ORIGINS": value})
+        assert message in str(refused.value), (value, str(refused.value))
+    starts: list[tuple[dict[str, str], list[str]]] = [
+        ({"CUFFGUARD_FOXGLOVE_ORIGINS": "https://*.foxglove.dev"}, []),  # in the environment
+        ({}, ["--foxglove-origins", "*"]),  # as the flag
+    ]
+    for env, flags in starts:
+        cmd = [sys.executable, "-m", "app.cli", "serve", "--data", str(tmp_path / "data"), "--port", "0", *flags]
+        done = subprocess.run(cmd, cwd=REPO, env={**os.environ, **env}, capture_output=True, text=True, timeout=60)
+        assert done.returncode == 2 and "no wildcards" in done.stderr, (done.returncode, done.stderr)
+        assert not (tmp_path / "data").exists()  # refused before anything started
+
+
+def test_an_origin_the_admin_adds_is_let_through_and_the_default_no_longer(tmp_path: Path) -> None:
+    server = ServerProcess(tmp_path, env={"CUFFGUARD_FOXGLOVE_LIVE": "1"}, args=("--foxglove-origins", "null")).start()
+    try:
+        url = server.url.replace("http://", "ws://") + "/api/sessions/1/foxglove"
+        own = server.url  # the server's own origin, always
+        for origin, status in (("null", 401), (own, 401), (WEB_APP, 409), ("file://", 409)):
+            # the origin is checked first: 401 (no token) means the origin was let through
+            assert refused_with(url, additional_headers={"Origin": origin}) == status, origin
+    finally:
+        server.stop()

@@ -3,8 +3,11 @@
 Shared by the 3D view's proxy (viser: app/api/routes/viewer_proxy.py) and the live Foxglove proxy
 (foxglove-sdk's server: app/api/routes/foxglove_proxy.py). What both do:
 - the token: the bearer token in the Authorization header, else `?token=` (a browser's WebSocket and Foxglove's
-  app cannot send headers), else a cookie the route names;
-- a WebSocket from another origin is refused (a page elsewhere cannot use the browser's cookie);
+  app cannot send headers), else a cookie the route names (the 3D view's; the Foxglove relay names none);
+- a WebSocket opened by a page of another origin is refused (cross-site WebSocket hijacking: such a page would
+  otherwise borrow the browser's cookie), but for the origins the route allows: none for the 3D view, whose
+  socket takes its cookie; Settings.foxglove_origins for the Foxglove relay, which takes no cookie, so that a page
+  there can only connect with a token it was given (docs/security.md, "The session live in Foxglove");
 - a refusal is an HTTP answer to the upgrade, with the API's status and {"detail": ...} (401 no or a bad token,
   403 not allowed, 404 no such session, 409 not now: app.api.errors; 503 when the loopback server is not up, or
   not yet: a client may retry; 502 when it refuses the upgrade), or a close (1008) on a server without
@@ -17,7 +20,7 @@ from __future__ import annotations
 
 import asyncio
 import contextlib
-from collections.abc import Awaitable, Callable
+from collections.abc import Awaitable, Callable, Collection
 from typing import Any
 
 from fastapi import WebSocket
@@ -34,21 +37,25 @@ RECHECK_S = 1.0  # an open relayed WebSocket checks its authorization this often
 MAX_MESSAGE_BYTES = 50 * 1024 * 1024  # the largest upstream message relayed
 
 
-def request_token(headers: Any, query: Any, cookies: Any, cookie: str | None = None) -> tuple[str | None, bool]:
-    """(the bearer token of a request, whether it came in the query): the header, ?token=, or the cookie."""
+def request_token(headers: Any, query: Any, cookies: Any = None, cookie: str | None = None) -> tuple[str | None, bool]:
+    """(the bearer token of a request, whether it came in the query): the header, ?token=, or the cookie named
+    `cookie` of `cookies` (none unless both are given)."""
     header = headers.get("authorization", "")
     if header.startswith("Bearer "):
         return header.removeprefix("Bearer ").strip(), False
     if query.get("token"):
         return str(query.get("token")), True
-    return (cookies.get(cookie) if cookie else None), False
+    return (cookies.get(cookie) if cookies is not None and cookie else None), False
 
 
-def check_origin(websocket: WebSocket) -> None:
-    """Conflict for a WebSocket opened by a page of another origin (no Origin header: not a browser, allowed)."""
+def check_origin(websocket: WebSocket, allowed: Collection[str] = (), hint: str = "") -> None:
+    """Conflict for a WebSocket opened by a page of another origin than the server's and those `allowed` (as
+    app.core.origins.parse_origin writes them); no Origin header (not a browser): allowed. `hint`: what the
+    refusal adds (how an admin allows an origin)."""
     origin, host = websocket.headers.get("origin"), websocket.headers.get("host", "")
-    if origin is not None and origin.split("://", 1)[-1] != host:
-        raise Conflict("a WebSocket from another origin")
+    if origin is None or origin.split("://", 1)[-1] == host or origin.strip().lower() in allowed:
+        return
+    raise Conflict(f"a WebSocket from another origin ({origin[:100]}){hint}")
 
 
 def requested_protocols(websocket: WebSocket) -> list[str]:

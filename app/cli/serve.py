@@ -1,7 +1,8 @@
 """`cuffguard serve`: the session server (FastAPI + uvicorn) on a data folder.
 
     cuffguard serve [--host 127.0.0.1] [--port 8000] [--data DIR] [--viewer-port 8081|off] [--fri-robot HOST[:PORT]]
-                    [--ssl-certfile CERT --ssl-keyfile KEY] [--log-patient-name] [--foxglove-live] [--dev]
+                    [--ssl-certfile CERT --ssl-keyfile KEY] [--log-patient-name] [--foxglove-live]
+                    [--foxglove-origins ORIGIN,...] [--dev]
 
 Flags override the environment (CUFFGUARD_HOST, CUFFGUARD_PORT, CUFFGUARD_DATA; see app/core/config.py).
 --port 0 binds any free port; the server prints the address it listens on ("cuffguard: serving on ...").
@@ -78,6 +79,12 @@ def add_commands(sub: Any) -> None:
         help="serve each session live to Foxglove on a loopback port of its own, reached through"
         " /api/sessions/{id}/foxglove with the session's access rules (default $CUFFGUARD_FOXGLOVE_LIVE or off)",
     )  # fmt: skip
+    p.add_argument(
+        "--foxglove-origins", default=None, metavar="ORIGIN,...",
+        help="the web origins, besides this server's own, whose pages may open that WebSocket: scheme://host[:port]"
+        " or null, comma-separated, no wildcards or paths (default $CUFFGUARD_FOXGLOVE_ORIGINS or"
+        " https://app.foxglove.dev, Foxglove's web app; docs/security.md)",
+    )  # fmt: skip
     p.add_argument("--ssl-certfile", default=None, help="serve HTTPS with this certificate (PEM; docs/security.md)")
     p.add_argument("--ssl-keyfile", default=None, help="and its private key (PEM)")
     p.add_argument("--dev", action="store_true", help="development mode (accepts weak given secrets)")
@@ -106,6 +113,7 @@ def cmd_serve(args: argparse.Namespace) -> int:
         settings = Settings.from_env(
             host=args.host, port=args.port, data_dir=args.data, environment="development" if args.dev else None,
             log_patient_name=args.log_patient_name, foxglove_live=args.foxglove_live,
+            foxglove_origins=args.foxglove_origins,
             viewer_port=args.viewer_port, fri_robot=args.fri_robot, timezone=args.timezone,
         )  # fmt: skip
     except ValidationError as exc:

@@ -17,6 +17,9 @@
                                  off = no 3D view; a taken port: viser takes the next free one)
     CUFFGUARD_FOXGLOVE_LIVE      1: every session is served live to Foxglove (its WebSocket protocol) on a loopback
                                  port of its own, reached through /api/sessions/{id}/foxglove (default 0: off)
+    CUFFGUARD_FOXGLOVE_ORIGINS   the web origins, besides the server's own, whose pages may open that WebSocket:
+                                 comma-separated scheme://host[:port] or null, no wildcards or paths (default
+                                 https://app.foxglove.dev, Foxglove's web app; app/core/origins.py)
     CUFFGUARD_PUBLIC_DOCS        1: /docs and /openapi.json for anyone (default 0: for logged-in users only)
     CUFFGUARD_MAP_SCHEDULER      a Dask scheduler (tls://host:port or tcp://host:port) for strain-map jobs;
                                  default none: a job runs on this machine (its workers in a local cluster)
@@ -43,6 +46,7 @@ from zoneinfo import ZoneInfo, ZoneInfoNotFoundError
 
 from pydantic import BaseModel, ConfigDict, Field, SecretStr, field_validator, model_validator
 
+from app.core.origins import FOXGLOVE_WEB_APP, parse_origins
 from app.core.paths import profiles_dir, web_dir
 from app.core.robots import FriRobot
 
@@ -69,6 +73,10 @@ class Settings(BaseModel):
     viewer_port: int | None = Field(default=8081, ge=0, le=65535, description="3D view (viser) port; None: off")
     foxglove_live: bool = Field(
         default=False, description="sessions served live to Foxglove (a loopback port each, through the API); off"
+    )
+    foxglove_origins: tuple[str, ...] = Field(
+        default=(FOXGLOVE_WEB_APP,),
+        description="origins besides the server's own whose pages may open the live Foxglove WebSocket",
     )
     map_scheduler: str | None = Field(
         default=None, pattern=r"^(tcp|tls)://\S+$", description="Dask scheduler for map jobs; None: this machine"
@@ -103,6 +111,17 @@ class Settings(BaseModel):
             if isinstance(data.get("fri_robot"), str):
                 data["fri_robot"] = FriRobot.parse(data["fri_robot"], None if period is None else int(period))
         return data
+
+    @field_validator("foxglove_origins", mode="before")
+    @classmethod
+    def _origins(cls, value: object) -> object:
+        """Comma-separated (flag or environment) or a sequence; each scheme://host[:port] or null (parse_origin)."""
+        if isinstance(value, (str, list, tuple)):
+            try:
+                return parse_origins(value)
+            except ValueError as exc:
+                raise ValueError(f"CUFFGUARD_FOXGLOVE_ORIGINS (--foxglove-origins): {exc}") from exc
+        return value
 
     @field_validator("viewer_port", mode="before")
     @classmethod
@@ -159,6 +178,7 @@ class Settings(BaseModel):
             "web_dir": "CUFFGUARD_WEB",
             "viewer_port": "CUFFGUARD_VIEWER_PORT",
             "foxglove_live": "CUFFGUARD_FOXGLOVE_LIVE",
+            "foxglove_origins": "CUFFGUARD_FOXGLOVE_ORIGINS",
             "map_scheduler": "CUFFGUARD_MAP_SCHEDULER",
             "public_docs": "CUFFGUARD_PUBLIC_DOCS",
             "log_patient_name": "CUFFGUARD_LOG_PATIENT_NAME",

@@ -8,9 +8,12 @@ way to it from the network: Foxglove's app opens ws(s)://SERVER/api/sessions/{id
 send headers; a script can send the bearer header instead) with the subprotocol foxglove-sdk speaks
 (foxglove.sdk.v1), passed through both ways. Refused before the upgrade with the API's status: 401 without a
 valid token, 403 for a user who may not read the session (a patient account: only its own), 404 for no such
-session, 409 for a session not served live or not running. Once open, the token is checked again every second
-and the socket closed (1008) when it fails. The token, origin check, refusals and relay: app.api.socket_relay,
-shared with the 3D view's proxy.
+session, 409 for a session not served live or not running, or for a page of an origin other than the server's
+own and those of Settings.foxglove_origins (by default Foxglove's web app, https://app.foxglove.dev). The token
+is taken from the header or the query only, never from a cookie, so a page of an allowed origin can connect only
+with a token its user gave it. Once open, the token is checked again every second and the socket closed (1008)
+when it fails. The token, origin check, refusals and relay: app.api.socket_relay, shared with the 3D view's
+proxy.
 """
 
 from __future__ import annotations
@@ -27,6 +30,7 @@ from app.models.sessions import ACTIVE
 from app.store.sessions import foxglove_port
 
 router = APIRouter(prefix="/api/sessions", tags=["foxglove"])
+ORIGIN_HINT = "; an admin can allow it: CUFFGUARD_FOXGLOVE_ORIGINS (cuffguard serve --foxglove-origins)"
 
 
 def _authorize(context: AppContext, token: str | None, session_id: int) -> int:
@@ -49,9 +53,10 @@ def _authorize(context: AppContext, token: str | None, session_id: int) -> int:
 async def foxglove_socket(websocket: WebSocket, session_id: int) -> None:
     """The session's live Foxglove WebSocket (subprotocol foxglove.sdk.v1), relayed both ways once authorized."""
     context: AppContext = websocket.app.state.context
-    token, _ = request_token(websocket.headers, websocket.query_params, websocket.cookies)
+    # the header or ?token=, never a cookie: a page of an allowed origin has no credential of the browser to borrow
+    token, _ = request_token(websocket.headers, websocket.query_params)
     try:
-        check_origin(websocket)
+        check_origin(websocket, context.settings.foxglove_origins, ORIGIN_HINT)
         port = await run_in_threadpool(_authorize, context, token, session_id)
     except ServiceError as exc:
         await refuse(websocket, exc)
