@@ -2,7 +2,8 @@
 server's Content-Security-Policy: the plan a session runs (its name, the plan's phases with the session's own
 marked; a plan changed or deleted since), and, on a server with --foxglove-live, the WebSocket address to type
 into Foxglove (the one the relay serves, without the token; no link to app.foxglove.dev), shown while the session
-runs only. A patient sees neither. Both screens pass the accessibility check; screenshots in artifacts/."""
+runs only, and which of Foxglove's apps can open it (its web app: a page of its origin does, in Chromium). A
+patient sees neither. Both screens pass the accessibility check; screenshots in artifacts/."""
 
 from __future__ import annotations
 
@@ -15,17 +16,18 @@ from accessibility import axe_source, inject, serious_violations  # noqa: F401  
 from api_server import ADMIN_PASSWORD, BUSY, ENDED, ServerProcess, login, running_session, wait_status
 from browser import Page, chromium, open_page  # noqa: F401  (a fixture)
 from test_api_sessions import token_of
-from test_log_live import FoxgloveClient, connect_when_up, refused_with
+from test_log_live import FoxgloveClient, connect_when_up
 from test_web_csp import RECORD, violations, wait_until
 from test_web_traces import uplot  # noqa: F401  (a fixture)
 
+from app.core.origins import FOXGLOVE_WEB_APP
 from app.core.paths import REPO_ROOT
 
 pytest_plugins = ("conftest_api",)
 SHOTS = REPO_ROOT / "artifacts" / "screenshots"
 PATIENT = ("panels-patient", "a-long-patient-pw")
 ROM = {"ar_deg": {"low": -60, "high": 60}, "pe_deg": {"low": -20, "high": 140}, "se_deg": {"low": 0, "high": 120}}
-PHASES = [
+PHASES: list[dict[str, Any]] = [
     {"label": "protection", "from_week": 0, "to_week": 5, "threshold": {"overall_percent": 2.0},
      "range_of_motion": ROM},
     {"label": "early active", "from_week": 6, "to_week": 11, "threshold": {"overall_percent": 2.4},
@@ -33,7 +35,35 @@ PHASES = [
     {"label": "strengthening", "from_week": 12, "to_week": 26, "threshold": {"overall_percent": 3.0},
      "range_of_motion": ROM},
 ]  # fmt: skip
-WEB_APP = "https://app.foxglove.dev"  # the Origin of Foxglove's web app's pages
+WEB_APP = FOXGLOVE_WEB_APP  # the Origin of Foxglove's web app's pages, allowed by default
+WEB_APP_PAGE = "<!doctype html><title>a page of app.foxglove.dev's origin</title>"  # served by the test's route
+HTTPS_OR_LOOPBACK = ("From Foxglove's web app (app.foxglove.dev; if the browser asks whether it may connect to devices"
+                     " on your local network, allow it), its desktop app or a script.")  # fmt: skip
+PLAIN_HTTP = ("From Foxglove's desktop app or a script, not from its web app (app.foxglove.dev): this server is not"
+              " served over HTTPS, and browsers block a page on https from opening a ws:// address (ask for HTTPS,"
+              " wss://).")  # fmt: skip
+APPS_TEXT = """async () => {
+  const { appsText } = await import("/web/session_panels.js");
+  return [appsText("https:", "clinic.example"), appsText("http:", "127.0.0.1"), appsText("http:", "clinic.example")];
+}"""
+# Foxglove's side of the connection, in the page: the subprotocol, then the server's info and its channels
+OPEN_AS_FOXGLOVE = """(url) => new Promise((resolve) => {
+  const ws = new WebSocket(url, ["foxglove.sdk.v1"]);
+  ws.binaryType = "arraybuffer";
+  ws.onmessage = (event) => {
+    if (typeof event.data !== "string") return;
+    const message = JSON.parse(event.data);
+    if (message.op !== "advertise") return;
+    resolve({ protocol: ws.protocol, topics: message.channels.map((c) => c.topic) });
+    ws.close();
+  };
+  ws.onclose = (event) => resolve({ closed: event.code, reason: event.reason });
+  setTimeout(() => resolve({ timeout: true }), 30000);
+})"""
+OPEN_PLAIN_WS = """() => {
+  try { new WebSocket("ws://192.0.2.10:8000/api/sessions/1/foxglove"); return "constructed"; }
+  catch (e) { return e.name; }
+}"""
 SHOWN = "!document.getElementById('{}').hidden"
 
 
@@ -81,9 +111,24 @@ def test_a_live_session_shows_the_address_for_foxglove_and_it_is_the_one_served(
         with connect_when_up(f"{address}?token={token}") as ws:  # as Foxglove's dialog opens it
             client = FoxgloveClient(ws)
             assert "/joint_state" in {c["topic"] for c in client.channels.values()}
-        # what the panel says of Foxglove's web app: its pages' Origin is refused (docs/logs.md)
-        assert "Not yet from Foxglove's web app" in text
-        assert refused_with(f"{address}?token={token}", additional_headers={"Origin": WEB_APP}) == 409
+        # what the panel says of Foxglove's web app (docs/logs.md), and that it holds in Chromium: a page of its
+        # origin opens this address (ws:// to loopback: no mixed content) once the user lets that public site reach
+        # the local network (Chromium's local network access prompt; refused without), and gets the channels
+        assert page.page.locator("#foxglove-apps").inner_text() == HTTPS_OR_LOOPBACK
+        assert page.page.evaluate(APPS_TEXT) == [HTTPS_OR_LOOPBACK, HTTPS_OR_LOOPBACK, PLAIN_HTTP]
+        for allowed in (False, True):
+            with open_page(page.context.browser) as web_app:
+                if allowed:
+                    web_app.context.grant_permissions(["local-network-access"], origin=WEB_APP)
+                web_app.page.route(f"{WEB_APP}/**", lambda r: r.fulfill(body=WEB_APP_PAGE, content_type="text/html"))
+                web_app.page.goto(f"{WEB_APP}/")
+                got = web_app.page.evaluate(OPEN_AS_FOXGLOVE, f"{address}?token={token}")
+                if allowed:
+                    assert got.get("protocol") == "foxglove.sdk.v1" and "/joint_state" in got["topics"], got
+                else:  # refused by the browser (its console says why), whatever the server allows
+                    assert got == {"closed": 1006, "reason": ""}, got
+                    assert any("LOCAL_NETWORK_ACCESS" in e for e in web_app.errors), web_app.errors
+                assert web_app.page.evaluate(OPEN_PLAIN_WS) == "SecurityError"  # ws:// elsewhere: mixed content
         clean(page)
         shot(page, "session-screen-foxglove")
         assert api.post(f"/api/sessions/{sid}/stop").status_code == 200

@@ -100,6 +100,22 @@ export function planPanel(root, stats) {
   return { show };
 }
 
+// the names a browser lets a page on https open ws:// to (mixed content otherwise: refused by the browser)
+const LOOPBACK = /^(localhost|127(\.\d{1,3}){3}|\[::1\])$/;
+
+/** Which Foxglove apps can open the relay's address, for a page served as protocol//hostname: Foxglove's web app
+ * (https://app.foxglove.dev, an origin the server allows by default) only where its https pages may open it, that
+ * is wss://, or ws:// to this computer's own loopback address; and Chromium asks the user first whether that public
+ * site may reach a server on the local network or loopback (docs/logs.md, "Live in Foxglove"). */
+export function appsText(protocol, hostname) {
+  if (protocol === "https:" || LOOPBACK.test(hostname)) {
+    return "From Foxglove's web app (app.foxglove.dev; if the browser asks whether it may connect to devices on " +
+      "your local network, allow it), its desktop app or a script.";
+  }
+  return "From Foxglove's desktop app or a script, not from its web app (app.foxglove.dev): this server is not " +
+    "served over HTTPS, and browsers block a page on https from opening a ws:// address (ask for HTTPS, wss://).";
+}
+
 /** The Foxglove panel in `root` (patient.html #foxglove-panel): shown while the session is served live. */
 export function foxglovePanel(root, sessionId) {
   function show(session) {
@@ -107,6 +123,7 @@ export function foxglovePanel(root, sessionId) {
     if (root.hidden) return;
     const scheme = location.protocol === "https:" ? "wss" : "ws";
     root.querySelector("#foxglove-address").textContent = `${scheme}://${location.host}/api/sessions/${sessionId}/foxglove`;
+    root.querySelector("#foxglove-apps").textContent = appsText(location.protocol, location.hostname);
   }
 
   return { show };
