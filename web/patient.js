@@ -372,6 +372,11 @@ async function loadView() {
 function onMessage(m) {
   stats.messages += 1;
   stats.state = m.state;
+  lastMessageAt = performance.now();
+  if (stats.stale) {
+    stats.stale = false;
+    setText("connection", "live");
+  }
   if (m.zones_version !== undefined && zonesVersion !== null && m.zones_version !== zonesVersion) {
     loadView().catch((e) => (stats.error = e.message)); // a threshold change: new zones
   }
@@ -388,6 +393,24 @@ function onMessage(m) {
   if (stats.messages === 1 && clinicianPanels && session.status === "created") refreshSession(); // started since
   if (pushTrace) pushTrace(m);
 }
+
+// ---- no data: the control process sends 50 messages a second (paused and holding too). When they stop (a frozen
+// control process, a lost relay) the last state must not stay on the screen as if live ("Safe", "Guiding").
+const STALE_MS = 1000;
+let lastMessageAt = null; // performance.now() of the newest message; null before the first
+stats.stale = false;
+
+function checkStale() {
+  if (stats.ended || lastMessageAt === null) return;
+  const ageMs = performance.now() - lastMessageAt;
+  if (ageMs <= STALE_MS) return;
+  stats.stale = true;
+  const banner = document.getElementById("banner");
+  banner.className = "banner unsafe";
+  setText("banner", `⚠ No data from the robot for ${Math.floor(ageMs / 1000)} s: this screen is not up to date`);
+  setText("connection", "no data");
+}
+setInterval(checkStale, 250);
 
 // ---- the clinician's controls: Pause / Resume / Stop and the session's threshold (API calls, audited there) --
 let controlsShown = false;
