@@ -41,14 +41,15 @@ done
 markers() {  # markers EXPR: the pass's marker expression and the caller's
     if [ -n "$user_m" ]; then echo "($user_m) and ($1)"; else echo "$1"; fi
 }
-results="$(mktemp -d)"
-trap 'rm -rf "$results"' EXIT
+results="artifacts/test-results"  # each pass's JUnit XML (every test's outcome and seconds; git-ignored)
+rm -rf "$results"
 failed=0 ran=0
 run_pass() {  # run_pass NAME PYTEST-ARGS...: one pytest run; its exit 5 (no test selected) is no failure
     local name="$1" start=$SECONDS rc=0
     shift
     echo "== pytest: $name"
-    .venv/bin/python -m pytest --junit-xml="$results/$(echo "$name" | tr -c 'a-z0-9\n' '_').xml" "$@" || rc=$?
+    .venv/bin/python -m pytest --durations=15 --junit-xml="$results/$(echo "$name" | tr -c 'a-z0-9\n' '_').xml" "$@" \
+        || rc=$?
     echo "== pytest: $name: exit $rc after $((SECONDS - start)) s"
     if [ "$rc" -ne 5 ]; then ran=1; fi
     if [ "$rc" -ne 0 ] && [ "$rc" -ne 5 ]; then failed=1; fi
@@ -61,7 +62,7 @@ else
         ${args[@]+"${args[@]}"}
     run_pass "exclusive_cpu, serial" -m "$(markers "exclusive_cpu")" ${args[@]+"${args[@]}"}
 fi
-# Both passes' counts on one closing line (from their JUnit XML files)
+# Both passes' counts on one closing line (from their JUnit XML)
 .venv/bin/python - "$results" <<'PY'
 import sys
 import xml.etree.ElementTree as ET

@@ -65,15 +65,22 @@ class ServerProcess:
         )
         threading.Thread(target=self._drain, daemon=True).start()
         deadline = time.monotonic() + timeout_s
-        while time.monotonic() < deadline:
-            match = next((m for line in list(self.lines) if (m := _ADDRESS.search(line))), None)
-            if match:
-                self.url = match.group(1)
-                if httpx.get(f"{self.url}/", timeout=5.0, verify=False).status_code == 200:  # the dashboard
-                    return self
-            if self.proc.poll() is not None:
-                break
-            time.sleep(0.05)
+        try:
+            while time.monotonic() < deadline:
+                match = next((m for line in list(self.lines) if (m := _ADDRESS.search(line))), None)
+                if match:
+                    self.url = match.group(1)
+                    try:  # the dashboard
+                        if httpx.get(f"{self.url}/", timeout=5.0, verify=False).status_code == 200:
+                            return self
+                    except httpx.TransportError:  # not answering yet (a loaded machine): asked again until timeout_s
+                        pass
+                if self.proc.poll() is not None:
+                    break
+                time.sleep(0.05)
+        except BaseException:
+            self.stop()  # never left running behind a failed start (it outlived its test run, found under load)
+            raise
         self.stop()
         raise RuntimeError("the server did not start:\n" + "".join(self.lines))
 

@@ -9,11 +9,13 @@ import time
 from pathlib import Path
 
 import httpx
+import pytest
 from api_server import ADMIN_PASSWORD, DEMO_MAPS, ServerProcess, login
 
 pytest_plugins = ("conftest_api",)
 
 
+@pytest.mark.exclusive_cpu  # its premise (more than 5 writes acknowledged in 1.5 s) is a rate of wall time
 def test_a_crash_mid_write_loses_nothing_committed(tmp_path: Path) -> None:
     server = ServerProcess(tmp_path).start()
     acknowledged: list[str] = []

@@ -39,10 +39,16 @@ def alive(pid: int) -> bool:
 
 
 def start_and_follow(api: httpx.Client, server: ServerProcess, body: dict) -> int:
+    """A session of `body` started and followed until its telemetry flows; stopped if it does not (a session left
+    running keeps the robot busy for its 600 s: every later test's start got 409, found under load)."""
     sid = int(api.post("/api/sessions", json=body).json()["id"])
     with connect(live_url(server, sid, token_of(api)), open_timeout=10) as ws:
         assert api.post(f"/api/sessions/{sid}/start").status_code == 200
-        receive(ws, lambda m: len(m) >= 10)
+        try:
+            receive(ws, lambda m: len(m) >= 10)
+        except BaseException:
+            api.post(f"/api/sessions/{sid}/stop")
+            raise
     return sid
 
 
