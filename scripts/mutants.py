@@ -330,6 +330,46 @@ MUTANTS: tuple[Mutant, ...] = (
         "the friction term cancels the friction's push on the arm; with its sign reversed it doubles it",
     ),
     Mutant(
+        "joint-stops-dropped",
+        "controller/control/law.py",
+        "        command = self.guard(J.T @ F + tau_null + tau_friction + tau_stops)",
+        "        command = self.guard(J.T @ F + tau_null + tau_friction)",
+        (
+            "tests/test_control_joint_stops.py::test_in_closed_loop_exp1_keeps_every_joint_off_its_limits_with_the_stops",
+        ),
+        "without the soft end stops the patient drives a wrist joint onto its limit, where a real iiwa stops",
+    ),
+    Mutant(
+        "joint-stops-toward-the-limit",
+        "controller/control/joint_stops.py",
+        "        sign = np.where(to_lower <= to_upper, 1.0, -1.0)  # the push away from the nearer limit",
+        "        sign = np.where(to_lower <= to_upper, -1.0, 1.0)  # the push away from the nearer limit",
+        (
+            "tests/test_control_joint_stops.py::test_near_a_limit_at_rest_the_stop_pushes_the_joint_away_and_no_other",
+            "tests/test_control_joint_stops.py::test_in_closed_loop_exp1_keeps_every_joint_off_its_limits_with_the_stops",
+        ),
+        "an end stop that pushes toward the limit drives the joint onto it",
+    ),
+    Mutant(
+        "joint-stops-undamped",
+        "controller/control/joint_stops.py",
+        "        tau = self._gain * depth * (sign * self._spring - self._damping * dq)",
+        "        tau = self._gain * depth * (sign * self._spring)",
+        (
+            "tests/test_control_joint_stops.py::test_in_the_band_the_damper_resists_motion_both_ways",
+            "tests/test_control_joint_stops.py::test_in_closed_loop_exp1_keeps_every_joint_off_its_limits_with_the_stops",
+        ),
+        "an undamped stop at the wrist (A6 near 0) spun A5 and A7 to twice their rated speed in 22 ms",
+    ),
+    Mutant(
+        "joint-stops-no-start-ramp",
+        "controller/control/joint_stops.py",
+        "        self._gain = 0.0\n\n    def __call__",
+        "        self._gain = 1.0\n\n    def __call__",
+        ("tests/test_control_joint_stops.py::test_after_a_reset_the_stops_fade_in_over_the_start_ramp",),
+        "a start inside a band would meet the full stop at once: a push on the arm at the first tick",
+    ),
+    Mutant(
         "null-space-uncapped",
         "controller/control/null_space.py",
         "        scaled = peak > c.torque_max_nm",

@@ -341,7 +341,11 @@ def test_the_posture_converges_in_simulation_and_the_task_wrench_stays_the_arms_
         "torque_max_nm": 10.0,
         "alignment_stiffness_nm_rad": 0,
     }
-    cfg = _config(tmp_path, null_space={"posture_deg": tuple(np.degrees(posture)), **gains})
+    # no soft end stops either (controller.control.joint_stops: a task-space torque, on purpose): this start has
+    # A2 5.4 deg from its limit, inside their band, and they would push the arm while the elbow turns
+    cfg = _config(
+        tmp_path, null_space={"posture_deg": tuple(np.degrees(posture)), **gains}, joint_stops={"enabled": False}
+    )
     backend = make_backend(cfg)
     law = build_controller(cfg, StrainMapSet.load(DEMO / "strainmaps.npz"), ROBOT)
 

@@ -16,6 +16,7 @@ from pydantic import BaseModel, ConfigDict, Field, field_validator, model_valida
 
 from controller.body_size import BodyMass, UpperArmLength
 from controller.control.backend_options import BackendOptions, FriOptions, MujocoOptions
+from controller.control.joint_stops import JointStopsConfig
 from controller.control.modes import ExerciseMode, ModeName
 from controller.control.null_space import NullSpaceConfig
 from controller.safety import RangeOfMotion
@@ -114,6 +115,8 @@ class SessionConfig(BaseModel):
     offset_rate_deg_s: Annotated[float, Field(gt=0, le=1000)] = 60.0  # guiding-offset rate limit
     # the arm's self-motion: posture, damping, joint-limit and singularity avoidance (controller.control.null_space)
     null_space: NullSpaceConfig = NullSpaceConfig()
+    # soft end stops in the last degrees before each joint limit, felt by the patient (controller.control.joint_stops)
+    joint_stops: JointStopsConfig = JointStopsConfig()
     # the robot: the MuJoCo stand-in (scenario, seed) or a real one over FRI (controller.control.backend_options)
     backend: BackendOptions = MujocoOptions()
     duration_s: Annotated[float, Field(gt=0, le=4 * 3600)] = 30.0

@@ -9,10 +9,12 @@ Every tick (thesis II.B-C):
         (finite difference relative to the arm's, low-passed over twist_filter_s, 20 ms)
     F_imp = K (x_r - x_a) + D (xdot_r - xdot_a), K high when unsafe on either adjacent map (ramped between
         the profiles over stiffness_ramp_s, 0.1 s, so a zone entry or exit does not step the torque), saturated
-    tau = J^T (F_imp + F_g) + tau_ns + tau_friction, F_g the arm's gravity compensation, tau_ns the
+    tau = J^T (F_imp + F_g) + tau_ns + tau_friction + tau_stops, F_g the arm's gravity compensation, tau_ns the
         null-space torque (controller.control.null_space: posture, damping, joint limits and singularities,
         dynamically consistent, so it does no work in task space), tau_friction the cancellation of the joints'
-        friction's reaction to the self-motion (a task-space torque: without it the turning elbow pushes the arm)
+        friction's reaction to the self-motion (a task-space torque: without it the turning elbow pushes the arm),
+        tau_stops the soft end stops in the last degrees before each joint limit (controller.control.joint_stops:
+        felt by the patient, on purpose, before the robot's own limit stops it)
     tau -> CommandGuard (finite, saturated, rate-limited, within rated torques)
 The command is on top of the robot's own gravity and dynamics compensation (KUKA FRI torque mode; the MuJoCo
 backend does the same).
@@ -36,6 +38,7 @@ from typing import NamedTuple, Protocol
 import numpy as np
 
 from controller.control.guard import CommandGuard
+from controller.control.joint_stops import JointStops
 from controller.control.modes import ExerciseMode
 from controller.control.null_space import NullSpaceController
 from controller.control.strain_probe import StrainProbe
@@ -75,13 +78,14 @@ class TickResult(NamedTuple):
     rate_limited: bool
     tau_null: np.ndarray  # (7,) Nm null-space torque tau_ns in tau_cmd (before the guard), zeros without one
     tau_friction: np.ndarray  # (7,) Nm the null-space law's tau_friction in tau_cmd (before the guard), or zeros
+    tau_stops: np.ndarray  # (7,) Nm the soft end stops' torque in tau_cmd (before the guard), zeros without them
 
 
 class SafetyController:
     """The control law of a session. dt: control period (s). The guiding offset's smoothing: time constant
     (s), largest speed (deg/s) and acceleration (deg/s^2) per angle; stiffness_ramp_s: time to move between
     the stiffness profiles; twist_filter_s: low-pass time constant of the reference twist; null_space: the
-    torque that holds the arm's self-motion (None: none)."""
+    torque that holds the arm's self-motion (None: none); joint_stops: the soft end stops (None: none)."""
 
     def __init__(
         self,
@@ -101,6 +105,7 @@ class SafetyController:
         twist_filter_s: float = 0.02,
         swap_s: float = 1.0,
         null_space: NullSpaceController | None = None,
+        joint_stops: JointStops | None = None,
     ) -> None:
         self.robot = robot
         self.shoulder = shoulder
@@ -112,6 +117,7 @@ class SafetyController:
         self.dt = float(dt)
         self.arm_gravity = arm_gravity
         self.null_space = null_space
+        self.joint_stops = joint_stops
         self.offset_rate = float(offset_rate_deg_s)
         self.offset_dv = float(offset_accel_deg_s2) * self.dt  # deg/s per tick
         self.offset_tau = max(float(offset_time_constant_s), self.dt)
@@ -170,6 +176,8 @@ class SafetyController:
         self.guard.reset()
         if self.null_space is not None:
             self.null_space.reset()
+        if self.joint_stops is not None:
+            self.joint_stops.reset()
 
     def tick(self, q: np.ndarray, dq: np.ndarray) -> TickResult:
         R_act, p_act = self.robot.arm_pose(q)
@@ -225,7 +233,8 @@ class SafetyController:
             tau_null, tau_friction = ns.tau, ns.tau_friction
         else:
             tau_null, tau_friction = np.zeros(7), np.zeros(7)
-        command = self.guard(J.T @ F + tau_null + tau_friction)
+        tau_stops = self.joint_stops(q, dq) if self.joint_stops is not None else np.zeros(7)
+        command = self.guard(J.T @ F + tau_null + tau_friction + tau_stops)
         return TickResult(
             tau_cmd=command.tau,
             alpha=alpha,
@@ -243,4 +252,5 @@ class SafetyController:
             rate_limited=command.rate_limited,
             tau_null=tau_null,
             tau_friction=tau_friction,
+            tau_stops=tau_stops,
         )

@@ -24,6 +24,7 @@ from controller.control.backend_options import FriOptions, MujocoOptions
 from controller.control.channel import KEY_ENV, ChannelError, take_key_from_environment
 from controller.control.config import SessionConfig
 from controller.control.guard import CommandGuard
+from controller.control.joint_stops import JointStops
 from controller.control.law import SafetyController, TickResult
 from controller.control.log_scene import scene_attachments, scene_for_session
 from controller.control.loop import SessionOutcome, run_loop
@@ -102,6 +103,11 @@ def build_controller(config: SessionConfig, maps: StrainMapSet, robot: Any) -> S
         arm_gravity=lambda R, pos: arm_gravity_wrench(R, pos, segments),
         offset_rate_deg_s=config.offset_rate_deg_s,
         null_space=NullSpaceController(robot, config.null_space, config.dt) if config.null_space.enabled else None,
+        joint_stops=(
+            JointStops(robot.q_lower, robot.q_upper, tau_rated, config.joint_stops, config.dt)
+            if config.joint_stops.enabled
+            else None
+        ),
     )
 
 
