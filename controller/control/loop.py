@@ -63,6 +63,11 @@ class SessionOutcome(NamedTuple):
     duration_s: float
 
 
+def takes_commands(config: SessionConfig) -> bool:
+    """Whether the session listens for commands (a threshold change may come, so its zone helper is needed)."""
+    return config.command_port is not None or config.command_fd is not None
+
+
 def run_loop(
     config: SessionConfig,
     backend: Backend,
@@ -72,9 +77,12 @@ def run_loop(
     stop_flag: threading.Event | None = None,
     on_tick: Callable[[float, TickResult | None], None] | None = None,
     key: bytes | None = None,
+    swapper: ZoneSwapper | None = None,
 ) -> SessionOutcome:
     """Run the session to its end. See the module docstring for the states and the safe state. `key`: the
-    session key that authenticates commands and telemetry (needed when the config has a port for either)."""
+    session key that authenticates commands and telemetry (needed when the config has a port for either).
+    `swapper`: the session's zone helper, already started (run_session starts it before the robot); None: one
+    is made here, and started in the background if the session takes commands. Closed at the end either way."""
     dt = config.dt
     hold = Hold(controller)
     deadline = DeadlineMonitor(dt, config.max_consecutive_misses, config.max_miss_fraction)
@@ -86,9 +94,10 @@ def run_loop(
         key=key,
     )
     rejected_logged, rejected_logged_s = 0, -math.inf
-    swapper = ZoneSwapper(maps, config.zone_method, config.rom())
-    if config.command_port is not None or config.command_fd is not None:
-        swapper.warm()  # commands can come: the first threshold change should not wait for the helper to start
+    if swapper is None:
+        swapper = ZoneSwapper(maps, config.zone_method, config.rom())
+        if takes_commands(config):
+            swapper.warm()  # commands can come: the first threshold change should not wait for the helper to start
     state: LoopState = LoopState.RUNNING
     reason, safe, hold_until, zones_version = "", False, math.inf, 1
     ticks, t_s, t_first = 0, 0.0, None

@@ -27,16 +27,18 @@ from controller.control.guard import CommandGuard
 from controller.control.joint_stops import JointStops
 from controller.control.law import SafetyController, TickResult
 from controller.control.log_scene import scene_attachments, scene_for_session
-from controller.control.loop import SessionOutcome, run_loop
+from controller.control.loop import SessionOutcome, run_loop, takes_commands
 from controller.control.null_space import NullSpaceController
 from controller.control.records import TickMessageBuilder
 from controller.control.scheduling import enter_realtime, leave_realtime
 from controller.control.session_log import SessionLog, SessionLogError
 from controller.control.strain_probe import StrainProbe
-from controller.control.zone_swap import make_field
+from controller.control.zone_swap import ZoneSwapper, make_field
 from controller.impedance import ImpedanceLaw, StiffnessProfile, WrenchLimits
 from controller.maps import StrainMapSet
 from controller.shoulder import ShoulderFrame
+
+ZONE_HELPER_START_S = 30.0  # s, the longest a session waits for its zone helper before the robot (then goes on)
 
 
 def software_version() -> str:
@@ -133,7 +135,15 @@ def run_session(
     maps_hash = hashlib.sha256(config.maps_path.read_bytes()).hexdigest()
     controller = build_controller(config, maps, RobotModel())
     stop_flag = threading.Event()  # set by SIGTERM and SIGINT (handle_signals); also ends a wait for the robot
-    backend = make_backend(config, stop_flag) if backend is None else backend
+    swapper = ZoneSwapper(maps, config.zone_method, config.rom())
+    if takes_commands(config):
+        # the zone helper up before the robot and the first tick (ZoneSwapper.warm: its start stalled them)
+        swapper.warm(wait_s=ZONE_HELPER_START_S)
+    try:
+        backend = make_backend(config, stop_flag) if backend is None else backend
+    except BaseException:
+        swapper.close()
+        raise
     previous: dict[signal.Signals, Any] = {}
     if handle_signals:
         for sig in (signal.SIGTERM, signal.SIGINT):
@@ -177,7 +187,9 @@ def run_session(
         scheduling = enter_realtime(config.realtime_priority) if config.realtime else "normal (simulated)"
         log.write("/events", 0.0, {"kind": "scheduling", "state": "running", "reason": scheduling, "detail": ""})
         try:
-            outcome = run_loop(config, backend, controller, log, maps, stop_flag=stop_flag, on_tick=on_tick, key=key)
+            outcome = run_loop(
+                config, backend, controller, log, maps, stop_flag=stop_flag, on_tick=on_tick, key=key, swapper=swapper
+            )
         finally:
             leave_realtime()
             if gc_was_enabled:
@@ -193,6 +205,7 @@ def run_session(
         return outcome
     finally:
         sys.setswitchinterval(switch_interval)
+        swapper.close()  # run_loop closes it; here too if the session ended before its loop
         backend.close()
         for sig, handler in previous.items():
             signal.signal(sig, handler)

@@ -48,6 +48,7 @@ class ZoneSwapper:
         self._ready: tuple[str, SafetyField | None, str, bytes] | None = None
         self._lock = threading.Lock()
         self._closed = False
+        self._warmed: Future[None] | None = None  # the helper's first (no-op) task: done once it has started
 
     def request(self, command: dict[str, Any]) -> None:
         """Start building the field of `command`; returns at once. The submit runs in a thread of its own:
@@ -55,9 +56,24 @@ class ZoneSwapper:
         modules (1.1 s measured: a tick that long when it ran in the loop)."""
         threading.Thread(target=self._submit, args=(command,), name="zone-submit", daemon=True).start()
 
-    def warm(self) -> None:
-        """Start the helper process now, in a thread of its own (returns at once); nothing is swapped."""
-        threading.Thread(target=self._start, name="zone-warm", daemon=True).start()
+    def warm(self, wait_s: float | None = None) -> bool:
+        """Start the helper process now; nothing is swapped. wait_s None: in a thread of its own, returning at
+        once (False); else wait up to wait_s (s) until the helper has started, True if it has. A session waits
+        before its first tick (controller.control.session): started beside the loop, the spawn (the maps pickled
+        to the new process under the GIL) stalled the first ticks by 5-45 ms, and 8 of 34 real-time sessions
+        started from the server on a loaded machine ended in the deadline safe state within 60 ms (2026-12-15)."""
+        if wait_s is None:
+            threading.Thread(target=self._start, name="zone-warm", daemon=True).start()
+            return False
+        self._start()
+        ready = self._warmed
+        if ready is None:
+            return False
+        try:
+            ready.result(timeout=wait_s)
+        except Exception:  # not up in time, or it could not start: a later request reports it and is refused
+            return False
+        return True
 
     def _start(self) -> ProcessPoolExecutor | None:
         """The helper pool, started if need be and given a no-op so that its process exists; None once closed."""
@@ -67,7 +83,7 @@ class ZoneSwapper:
             if self._pool is None:
                 ctx = mp.get_context("spawn")
                 self._pool = ProcessPoolExecutor(1, mp_context=ctx, initializer=_zone_worker_init, initargs=self._args)
-                self._pool.submit(_zone_worker_ready)  # spawns the process (a pool starts it on its first task)
+                self._warmed = self._pool.submit(_zone_worker_ready)  # spawns the process (on its first task)
             return self._pool
 
     def _submit(self, command: dict[str, Any]) -> None:
