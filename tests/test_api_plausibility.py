@@ -202,3 +202,67 @@ def test_nonsense_in_the_newer_routes_is_a_422_not_a_500(api: httpx.Client) -> N
     for path in ("/api/patients/%ED%A0%80", "/api/sessions?patient_id=%ED%A0%80", "/api/patients/1/maps/%FF"):
         assert api.get(path).status_code == 422, path
     assert api.get("/api/patients/1/zones", params={"threshold": "nan", "activation": "inf"}).status_code == 422
+
+
+STIFFNESS_CASES = [("k_high_pos", "100..3000 N/m"), ("k_low_pos", "100..3000 N/m"),
+                   ("k_high_rot", "5..150 Nm/rad"), ("k_low_rot", "5..150 Nm/rad")]  # fmt: skip
+
+
+@pytest.mark.parametrize(("field", "plausible"), STIFFNESS_CASES)
+def test_a_stiffness_below_its_plausible_floor_is_refused_for_sessions_and_plans(
+    api: httpx.Client, patient_with_maps: tuple[dict[str, Any], dict[str, Any]], field: str, plausible: str
+) -> None:
+    """0.001 guided the arm with 0.01 Nm while the patient view said 'guiding': refused, naming field and range."""
+    patient, _maps = patient_with_maps
+    stiffness = {field: 0.001} | ({"k_low_" + field[7:]: 0.001} if field.startswith("k_high") else {})
+    loc, msg = _detail(api.post("/api/sessions", json=_session(patient, stiffness=stiffness)))
+    assert loc[:2] == ["body", "stiffness"] and loc[2] in stiffness, loc
+    assert f"{loc[2]} 0.001" in msg and f"outside the plausible range {plausible}" in msg, msg
+    assert api.get("/api/sessions", params={"patient_id": patient["id"]}).json() == []
+    plan = {"name": f"soft {field}", "patient_id": patient["id"], "duration_s": 30.0, "stiffness": {field: 0.001}}
+    if field.startswith("k_high"):
+        plan["stiffness"]["k_low_" + field[7:]] = 0.001
+    loc, msg = _detail(api.post("/api/plans", json=plan))
+    assert loc[:2] == ["body", "stiffness"] and "outside the plausible range" in msg, (loc, msg)
+    assert f"soft {field}" not in [p["name"] for p in api.get("/api/plans").json()]
+
+
+def test_the_plausible_stiffness_is_accepted_to_its_ends_and_documented(
+    api: httpx.Client, patient_with_maps: tuple[dict[str, Any], dict[str, Any]]
+) -> None:
+    patient, _maps = patient_with_maps
+    for stiffness in ({"k_high_pos": 100.0, "k_low_pos": 100.0, "k_high_rot": 5.0, "k_low_rot": 5.0},
+                      {"k_high_pos": 3000.0, "k_high_rot": 150.0}):  # fmt: skip
+        r = api.post("/api/sessions", json=_session(patient, stiffness=stiffness))
+        assert r.status_code == 201, r.text
+        assert {k: r.json()["stiffness"][k] for k in stiffness} == stiffness
+    options = api.get("/api/options").json()["stiffness"]
+    pos, rot = (100.0, 3000.0), (5.0, 150.0)
+    expected = {"k_high_pos": pos, "k_low_pos": pos, "k_high_rot": rot, "k_low_rot": rot}
+    assert {k: (v["low"], v["high"]) for k, v in options.items()} == expected
+    schema = api.get("/openapi.json").json()["components"]["schemas"]["Stiffness"]["properties"]
+    low_pos = schema["k_low_pos"]["anyOf"][0]
+    assert (low_pos["minimum"], low_pos["maximum"]) == (100.0, 3000.0)
+
+
+def test_a_stored_session_and_plan_with_a_stiffness_below_the_floor_still_load(
+    server: Any, api: httpx.Client, patient_with_maps: tuple[dict[str, Any], dict[str, Any]]
+) -> None:
+    """The floors bound what the API takes; records from before them (any stiffness > 0) still list."""
+    import sqlite3
+
+    patient, _maps = patient_with_maps
+    session = api.post("/api/sessions", json=_session(patient)).json()
+    plan = {"name": "old soft plan", "patient_id": patient["id"], "duration_s": 30.0}
+    plan_id = api.post("/api/plans", json=plan).json()["id"]
+    soft = json.dumps({"k_low_pos": 0.001, "k_high_pos": 0.002, "k_low_rot": 0.001})
+    with sqlite3.connect(server.data_dir / "cuffguard.sqlite3") as db:
+        db.execute("UPDATE sessions SET request = json_set(request, '$.stiffness', json(?)) WHERE id = ?",
+                   (soft, session["id"]))  # fmt: skip
+        db.execute("UPDATE plans SET stiffness = json(?) WHERE id = ?", (soft, plan_id))
+    assert api.get(f"/api/sessions/{session['id']}").json()["stiffness"]["k_low_pos"] == 0.001
+    assert api.get(f"/api/plans/{plan_id}").json()["stiffness"]["k_high_pos"] == 0.002
+    # a new session from that plan is refused, naming the field
+    loc, msg = _detail(api.post("/api/sessions", json=_session(patient, plan_id=plan_id)))
+    assert "stiffness" in loc[-1] or "stiffness" in msg, (loc, msg)
+    assert "outside the plausible range 100..3000 N/m" in msg, msg

@@ -20,7 +20,7 @@ from app.models.common import DisplayName
 from app.models.ids import StrictId
 from app.models.patient import RangeOfMotion
 from app.models.plan_phase import PHASES_MAX, PlanPhase
-from app.models.sessions import HeldAr, HeldPe, HeldSe, SessionDuration, Stiffness
+from app.models.sessions import HeldAr, HeldPe, HeldSe, SessionDuration, Stiffness, StiffnessStored
 from app.models.threshold import ThresholdBase
 from controller.control.modes import ModeName
 
@@ -63,6 +63,7 @@ class PlanUpdate(PlanBase):
 class PlanPublic(PlanBase):
     id: int
     name: str = Field(description="what the clinic calls it")  # as stored
+    stiffness: StiffnessStored = Field(default_factory=StiffnessStored)  # type: ignore[assignment]  # as stored
     created_by: str
     created_at: datetime = Field(description="UTC")
     updated_by: str

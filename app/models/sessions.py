@@ -5,7 +5,7 @@ from __future__ import annotations
 from datetime import datetime
 from typing import Annotated, Any, Literal, Self
 
-from pydantic import BaseModel, ConfigDict, Field, model_validator
+from pydantic import AfterValidator, BaseModel, ConfigDict, Field, ValidationInfo, model_validator
 
 from app.models.common import Finite
 from app.models.ids import StrictId
@@ -14,7 +14,13 @@ from app.models.plan_phase import PlanApplied, Week
 from app.models.threshold import ThresholdBase, ThresholdStored
 from controller.backends import ScenarioName
 from controller.control.backend_options import BackendKind
-from controller.control.config import SessionConfig, StiffnessPos, StiffnessRot
+from controller.control.config import (
+    STIFFNESS_POS_N_M,
+    STIFFNESS_ROT_NM_RAD,
+    SessionConfig,
+    StiffnessPos,
+    StiffnessRot,
+)
 from controller.control.modes import ModeName
 from controller.safety import RangeOfMotion
 
@@ -31,9 +37,48 @@ HeldSe = Annotated[Finite, Field(ge=THESIS_ROM.se[0], le=THESIS_ROM.se[1])]
 SessionDuration = Annotated[float, Field(gt=0, le=4 * 3600, allow_inf_nan=False)]  # seconds, up to 4 h
 
 
-class Stiffness(BaseModel):
-    """Cartesian stiffness of the impedance law; unset values keep the thesis's (800 N/m, 30 Nm/rad unsafe;
-    400 N/m, 15 Nm/rad safe)."""
+# The stiffness a session or a plan may ask for, inclusive: a plausibility bound against typing mistakes (0.001
+# instead of 400 guides the arm with 0.01 Nm), not a clinical recommendation. The floors are a quarter of the
+# thesis's safe positional stiffness (400 N/m) and a third of its safe rotational one (15 Nm/rad; a sixth of the
+# unsafe 30): well below what the thesis used, yet enough to guide the arm back to a safe pose. The highs are the
+# controller's (controller.control.config). Stored sessions and plans keep the controller's wider (0, high] range,
+# so that a record from before these floors still loads.
+PLAUSIBLE_STIFFNESS_POS_N_M = (100.0, STIFFNESS_POS_N_M[1])
+PLAUSIBLE_STIFFNESS_ROT_NM_RAD = (5.0, STIFFNESS_ROT_NM_RAD[1])
+
+
+def _within(value: float, info: ValidationInfo, bounds: tuple[float, float], unit: str) -> float:
+    low, high = bounds
+    if not low <= value <= high:
+        raise ValueError(
+            f"{info.field_name} {value:g} {unit} is outside the plausible range {low:g}..{high:g} {unit} (a session's"
+            f" or plan's stiffness; the thesis used {SessionConfig.model_fields[str(info.field_name)].default:g})"
+        )
+    return value
+
+
+def _pos_within(value: float, info: ValidationInfo) -> float:
+    return _within(value, info, PLAUSIBLE_STIFFNESS_POS_N_M, "N/m")
+
+
+def _rot_within(value: float, info: ValidationInfo) -> float:
+    return _within(value, info, PLAUSIBLE_STIFFNESS_ROT_NM_RAD, "Nm/rad")
+
+
+_POS_SCHEMA = {"minimum": PLAUSIBLE_STIFFNESS_POS_N_M[0], "maximum": PLAUSIBLE_STIFFNESS_POS_N_M[1]}
+_ROT_SCHEMA = {"minimum": PLAUSIBLE_STIFFNESS_ROT_NM_RAD[0], "maximum": PLAUSIBLE_STIFFNESS_ROT_NM_RAD[1]}
+PlausibleStiffnessPos = Annotated[
+    float, Field(allow_inf_nan=False, json_schema_extra=_POS_SCHEMA), AfterValidator(_pos_within)
+]
+PlausibleStiffnessRot = Annotated[
+    float, Field(allow_inf_nan=False, json_schema_extra=_ROT_SCHEMA), AfterValidator(_rot_within)
+]
+
+
+class StiffnessStored(BaseModel):
+    """Cartesian stiffness of the impedance law as stored and shown (the controller's range, older records too);
+    unset values keep the thesis's (800 N/m, 30 Nm/rad unsafe; 400 N/m, 15 Nm/rad safe). What the API takes is
+    Stiffness."""
 
     model_config = ConfigDict(extra="forbid")
 
@@ -56,6 +101,19 @@ class Stiffness(BaseModel):
                     " unsafe): the robot stiffens in an unsafe zone, it never softens"
                 )
         return self
+
+
+_POS_RANGE = "{:g}..{:g}".format(*PLAUSIBLE_STIFFNESS_POS_N_M)
+_ROT_RANGE = "{:g}..{:g}".format(*PLAUSIBLE_STIFFNESS_ROT_NM_RAD)
+
+
+class Stiffness(StiffnessStored):
+    """The stiffness a session or a plan takes: each value in its plausible range (PLAUSIBLE_STIFFNESS_*)."""
+
+    k_high_pos: PlausibleStiffnessPos | None = Field(default=None, description=f"N/m, when unsafe, {_POS_RANGE}")
+    k_high_rot: PlausibleStiffnessRot | None = Field(default=None, description=f"Nm/rad, when unsafe, {_ROT_RANGE}")
+    k_low_pos: PlausibleStiffnessPos | None = Field(default=None, description=f"N/m, when safe, {_POS_RANGE}")
+    k_low_rot: PlausibleStiffnessRot | None = Field(default=None, description=f"Nm/rad, when safe, {_ROT_RANGE}")
 
 
 class SessionBase(BaseModel):
@@ -101,6 +159,7 @@ class SessionPublic(SessionBase):
     id: int
     map_id: int | None = Field(description="the strain-map set used (null: deleted since)")
     threshold: ThresholdStored | None  # type: ignore[assignment]  # as stored (older records too)
+    stiffness: StiffnessStored = Field(default_factory=StiffnessStored)  # type: ignore[assignment]  # as stored
     robot: str = Field(description="the robot it runs on (one active session per robot)")
     status: SessionStatus
     reason: str = Field(description="why it ended (or failed), or what is wrong while it runs")

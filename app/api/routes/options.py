@@ -9,11 +9,16 @@ from pydantic import BaseModel, Field
 from app.api.deps import ContextDep, CurrentUser
 from app.core.robots import FriRobot
 from app.models.patient import SIDES, THESIS_ROM, Side
-from app.models.sessions import SessionBase, Stiffness
+from app.models.sessions import (
+    PLAUSIBLE_STIFFNESS_POS_N_M,
+    PLAUSIBLE_STIFFNESS_ROT_NM_RAD,
+    SessionBase,
+    Stiffness,
+)
 from controller.backends import SCENARIOS, ScenarioName
 from controller.body_size import BODY_MASS_KG, UPPER_ARM_LENGTH_M
 from controller.control.backend_options import BackendKind
-from controller.control.config import STIFFNESS_POS_N_M, STIFFNESS_ROT_NM_RAD, SessionConfig
+from controller.control.config import SessionConfig
 from controller.control.modes import MODES, ModeName
 from controller.maps import TENDONS, Tendon
 from controller.strain_limits import THRESHOLD_PERCENT
@@ -42,7 +47,7 @@ class Options(BaseModel):
     body_mass_kg: Bounds
     threshold_percent: Bounds = Field(description="a threshold's clinical range in percent strain, inclusive")
     stiffness: dict[str, StiffnessOption] = Field(
-        description="k_high_pos, k_low_pos (N/m), k_high_rot, k_low_rot (Nm/rad); the low bound is exclusive"
+        description="k_high_pos, k_low_pos (N/m), k_high_rot, k_low_rot (Nm/rad); the plausible range, inclusive"
     )
     session_defaults: dict[str, str] = Field(description="a new session's mode and scenario when unset")
     backends: list[BackendKind] = Field(description="the backends this server offers: mujoco, and fri if configured")
@@ -58,7 +63,7 @@ def _bounds(pair: tuple[float, float]) -> Bounds:
 def read_options(_: CurrentUser, context: ContextDep) -> Options:
     """Names (zone methods, exercise modes, scenarios, tendons, sides) and bounds (range of motion, body size,
     threshold, stiffness) as the server validates them."""
-    bounds = {"pos": STIFFNESS_POS_N_M, "rot": STIFFNESS_ROT_NM_RAD}
+    bounds = {"pos": PLAUSIBLE_STIFFNESS_POS_N_M, "rot": PLAUSIBLE_STIFFNESS_ROT_NM_RAD}
     stiffness = {
         name: StiffnessOption(low=lo, high=hi, default=SessionConfig.model_fields[name].default)
         for name in Stiffness.model_fields
