@@ -73,7 +73,11 @@ def test_profile_threshold_and_maps_changes_are_in_the_trail(api: httpx.Client) 
 
 
 def test_session_commands_are_in_the_trail(api: httpx.Client, server: ServerProcess) -> None:
-    sid = api.post("/api/sessions", json={**DEMO, "realtime": False, "duration_s": 600.0}).json()["id"]
+    stiffness = {"k_high_pos": 900.0, "k_low_rot": 10.0}
+    body = {**DEMO, "realtime": False, "duration_s": 600.0, "stiffness": stiffness,
+            "mode": "fixed_ar", "mode_ar_deg": 20.0}  # fmt: skip
+    created = api.post("/api/sessions", json=body).json()
+    sid = created["id"]
     assert api.post(f"/api/sessions/{sid}/start").status_code == 200
     assert api.post(f"/api/sessions/{sid}/pause").status_code == 200  # the safety lane
     assert api.post(f"/api/sessions/{sid}/resume").status_code == 200
@@ -86,6 +90,13 @@ def test_session_commands_are_in_the_trail(api: httpx.Client, server: ServerProc
         "session.end",
     ]  # fmt: skip
     assert all(e["who"] == "clinician" for e in entries[:-1]) and entries[-1]["who"] == "server"
+    # the safety parameters it was created with, the unset stiffnesses at their defaults (400 N/m, 30 Nm/rad)
+    assert one(entries, "session.create")["new"] == {
+        "mode": "fixed_ar", "mode_ar_deg": 20.0, "mode_pe_deg": None, "mode_se_deg": None,
+        "threshold": created["threshold"], "range_of_motion": created["range_of_motion"], "duration_s": 600.0,
+        "backend": "mujoco", "robot": "mujoco-sim", "map_id": created["map_id"],
+        "k_high_pos": 900.0, "k_low_pos": 400.0, "k_high_rot": 30.0, "k_low_rot": 10.0,
+    }  # fmt: skip
     assert one(entries, "session.pause")["old"] == {"status": "running"}
     assert one(entries, "session.pause")["new"] == {"status": "paused"}
     changed = one(entries, "session.threshold")

@@ -24,6 +24,7 @@ from sqlalchemy import event, insert, inspect, select
 from sqlalchemy.orm import Session, sessionmaker
 
 from app.store.tables import AuditEntry, Patient, Plan, SessionRecord, StrainMapFile, ThresholdChange, User, utc_now
+from controller.control.config import SessionConfig
 
 Kind = Literal["insert", "update", "delete"]
 Changes = dict[str, tuple[Any, Any]]  # column -> (old, new), only columns whose value changed
@@ -239,11 +240,26 @@ _SESSION_COMMANDS = {("created", "running"): "session.start", ("running", "pause
 _SESSION_ENDED = frozenset({"finished", "failed", "safe_state"})
 
 
+_STIFFNESS = ("k_high_pos", "k_high_rot", "k_low_pos", "k_low_rot")
+_SESSION_CREATED = ("mode", "threshold", "mode_ar_deg", "mode_pe_deg", "mode_se_deg", "range_of_motion",
+                    "duration_s", "backend")  # fmt: skip
+
+
+def _session_created(s: SessionRecord) -> dict[str, Any]:
+    """What a new session was created with, its safety parameters included, so that an unusual one (a soft
+    stiffness, a long duration, a wide range of motion) shows in the trail: mode, threshold, held angles (degrees,
+    null: not held), range of motion (degrees, the patient's narrowed by a plan's), duration (s), backend kind,
+    robot, maps and the four stiffnesses as the session runs them (N/m, Nm/rad; an unset one at its default)."""
+    given = s.request.get("stiffness") or {}
+    stiffness = {k: given.get(k) if given.get(k) is not None else SessionConfig.model_fields[k].default
+                 for k in _STIFFNESS}  # fmt: skip
+    return {k: s.request.get(k) for k in _SESSION_CREATED} | {"robot": s.robot, "map_id": s.map_id} | stiffness
+
+
 def _session(s: SessionRecord, kind: Kind, changes: Changes, _db: Session) -> list[Entry]:
     """Create, delete, the commands (start, pause, resume, stop, a new threshold) and how it ended."""
     if kind == "insert":
-        new = {k: s.request.get(k) for k in ("mode", "threshold")} | {"robot": s.robot, "map_id": s.map_id}
-        return [Entry("session.create", "session", s.id, s.patient_id, None, new)]
+        return [Entry("session.create", "session", s.id, s.patient_id, None, _session_created(s))]
     if kind == "delete":
         return [Entry("session.delete", "session", s.id, s.patient_id, {"status": s.status}, None)]
     out = []
