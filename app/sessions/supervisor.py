@@ -224,6 +224,7 @@ class SessionSupervisor:
                     )  # fmt: skip
             except BaseException:
                 sock.close()
+                self._key_path(row.id).unlink(missing_ok=True)  # no process: no session to adopt
                 raise
             finally:
                 command_sock.close()  # the control process has its own copy
@@ -381,7 +382,6 @@ class SessionSupervisor:
                 with self._lock:
                     self._watched.pop(w.session_id, None)
                     w.close()
-                self._key_path(w.session_id).unlink(missing_ok=True)
                 return
             if (w.stop_counter and w.acked_counter < w.stop_counter and not w.signalled
                     and w.telemetry_at - w.stop_sent_at > STOP_ACK_S):  # fmt: skip
@@ -410,3 +410,5 @@ class SessionSupervisor:
         ended = outcome.decide(exit_code, self._dir / f"{row.id}.out", self._dir / f"{row.id}.err", summary)
         row.summary = summary
         store.mark_ended(db, row, ended.status, ended.reason, exit_code)
+        # every end passes here (watched, or reconciled at a start): the key has nothing left to authenticate
+        self._key_path(row.id).unlink(missing_ok=True)
