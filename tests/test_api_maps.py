@@ -3,9 +3,11 @@
 from __future__ import annotations
 
 import io
+from typing import Any
 
 import httpx
 import numpy as np
+import pytest
 from api_server import DEMO_MAPS, ServerProcess
 
 pytest_plugins = ("conftest_api",)
@@ -88,3 +90,39 @@ def test_zone_preview_respects_range_of_motion(
     assert preview["range_of_motion"]["pe_deg"] == {"low": 0.0, "high": 120.0}
     tiny = api.get(f"/api/patients/{patient['id']}/zones", params={"threshold": 0.5}).json()  # the lowest allowed
     assert tiny["safe_pose_left"] is False and "no safe pose" in tiny["warning"]
+
+
+def _safe_share(preview: dict[str, Any], grid: dict[str, Any]) -> float:
+    """The percent of the preview's maps' grid poses in its range of motion that lie in none of their zones."""
+    rom = preview["range_of_motion"]
+    axis = {a: [grid[a]["first_deg"] + k * grid[a]["step_deg"] for k in range(grid[a]["count"])] for a in ("pe", "se")}
+    (pe_lo, pe_hi), (se_lo, se_hi) = ((rom[f"{a}_deg"]["low"], rom[f"{a}_deg"]["high"]) for a in ("pe", "se"))
+    poses = [(pe, se) for pe in axis["pe"] for se in axis["se"] if pe_lo <= pe <= pe_hi and se_lo <= se <= se_hi]
+    safe = 0
+    for m in preview["maps"]:
+        zones = [(np.array(z["center"]), np.array(z["A"])) for z in m["zones"]]
+        safe += sum(all((d := np.array(p) - c) @ a @ d >= 1.0 for c, a in zones) for p in poses)
+    return 100.0 * safe / (len(poses) * len(preview["maps"]))
+
+
+def test_zone_preview_says_the_safe_share_and_warns_when_little_is_safe(
+    api: httpx.Client, patient_with_maps: tuple[dict[str, Any], dict[str, Any]]
+) -> None:
+    """At 0.5 % (nearly) every grid pose of the demo maps is in a zone, yet safe_pose_left was true and nothing warned;
+    sessions there guided the arm 60-100 deg. Below 25 % of the range of motion safe, the preview warns."""
+    patient, maps = patient_with_maps
+    url = f"/api/patients/{patient['id']}/zones"
+    shares = {}
+    for threshold in (0.5, 1.0, 1.5, 2.4):
+        preview = api.get(url, params={"threshold": threshold}).json()
+        shares[threshold] = preview["safe_share_percent"]
+        assert preview["safe_share_percent"] == pytest.approx(_safe_share(preview, maps["grid"]), abs=1e-9)
+        if preview["safe_share_percent"] < 25.0:
+            text = preview["little_safe_warning"]
+            assert f"only {preview['safe_share_percent']:.0f} % of the range of motion is safe" in text, text
+            assert "the robot would guide the arm over long distances" in text and "check the threshold" in text
+        else:
+            assert preview["little_safe_warning"] is None
+    assert shares[0.5] < 1.0 and shares[1.0] < 25.0 < shares[1.5] < shares[2.4], shares  # the demo maps
+    low = api.get(url, params={"threshold": 0.5}).json()
+    assert low["safe_pose_left"] and low["little_safe_warning"]  # what the reviewer saw: a safe pose, yet little room

@@ -506,6 +506,14 @@ function clearPreview(text) {
   image.removeAttribute("src");
   image.hidden = true;
   $("#zones-summary").textContent = text;
+  showPreviewWarning(null);
+}
+
+/** The warning beside the preview (no safe pose left, most of the range of motion unsafe), or none (""/null). */
+function showPreviewWarning(text) {
+  const box = $("#zones-warning");
+  box.textContent = text ? `⚠ ${text[0].toUpperCase()}${text.slice(1)}.` : "";
+  box.hidden = !text;
 }
 
 /** The preview of the open patient, or why there is none (no maps yet, no threshold) in its place. */
@@ -542,8 +550,9 @@ async function preview() {
   const map = zones.maps.reduce((best, m) => (Math.abs(m.ar_deg - ar) < Math.abs(best.ar_deg - ar) ? m : best), zones.maps[0]);
   $("#zones-summary").textContent =
     `${zones.zone_count} zones on the ${zones.maps.length} maps the range of motion reaches at ` +
-    `${thresholdText(zones.threshold)}; ${map ? map.zones.length : 0} on the map at AR ${map ? map.ar_deg : ar}°.` +
-    (zones.warning ? ` Warning: ${zones.warning}` : "");
+    `${thresholdText(zones.threshold)}; ${map ? map.zones.length : 0} on the map at AR ${map ? map.ar_deg : ar}°; ` +
+    `${zones.safe_share_percent.toFixed(0)} % of the range of motion is safe.`;
+  showPreviewWarning([zones.warning, zones.little_safe_warning].filter(Boolean).join("; "));
 }
 
 onSubmit($("#zones-form"), () => preview());  // an error shows in the form (onSubmit)

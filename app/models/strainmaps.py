@@ -64,5 +64,12 @@ class ZonePreview(BaseModel):
     range_of_motion: RangeOfMotion
     safe_pose_left: bool = Field(description="false if some reachable map has no safe pose in the range of motion")
     warning: str | None = None
+    safe_share_percent: float = Field(
+        description="percent of the grid poses within the range of motion, on the maps it reaches, in no zone"
+    )
+    little_safe_warning: str | None = Field(
+        description="set when safe_share_percent is below app.store.zone_preview.SAFE_SHARE_WARN_PERCENT (25 %):"
+        " most of the range of motion is unsafe, the robot would guide the arm over long distances"
+    )
     zone_count: int
     maps: list[MapZones] = Field(description="the maps reachable within the range of motion's AR (and neighbours)")

@@ -14,6 +14,8 @@ import threading
 from functools import lru_cache
 from pathlib import Path
 
+import numpy as np
+
 from app.core.errors import InvalidInput
 from app.models.patient import RangeOfMotion
 from app.models.strainmaps import MapZones, ZonePreview
@@ -59,6 +61,40 @@ def reachable_maps(ar: list[float], rom: RangeOfMotion) -> list[int]:
     return list(range(lo, hi + 1))
 
 
+# Below this share of the range of motion's grid poses outside every zone the preview warns. On the demo maps
+# over the thesis's range of motion the share is 0 % at a 0.5 % threshold, 1 % at 0.75 %, 12.5 % at 1.0 %, 39 %
+# at 1.5 % and 75 % at the thesis's 2.4 %; sessions at 0.5-1.0 % guided the arm 60-100 deg (median 63-87 deg
+# from a random unsafe pose to its safe reference) and ended in the joint-speed safe state within 0.26 s (the
+# reviewer's measurement), while the preview said nothing. A quarter separates those from thresholds that leave
+# the patient room to move; it is a prompt to check the threshold, not a clinical limit.
+SAFE_SHARE_WARN_PERCENT = 25.0
+
+
+def safe_share_percent(zones: ZoneSet, rom: RangeOfMotion, maps: list[int]) -> float:
+    """The percent of grid poses [PE, SE] within the range of motion's PE and SE ranges, over `maps` (indices),
+    that lie in no zone of their map: 100 with no zones, 0 when every one is in a zone."""
+    pe, se = np.meshgrid(zones.pe, zones.se, indexing="ij")
+    in_rom = (pe >= rom.pe_deg.low) & (pe <= rom.pe_deg.high) & (se >= rom.se_deg.low) & (se <= rom.se_deg.high)
+    points = np.stack([pe[in_rom], se[in_rom]], axis=-1)  # (n, 2) degrees
+    if not len(points) or not maps:
+        return 0.0
+    safe = 0
+    for i in maps:
+        outside = np.ones(len(points), dtype=bool)
+        for e in zones[i]:
+            d = points - e.center
+            outside &= np.einsum("ni,ij,nj->n", d, e.A, d) >= 1.0  # not strictly inside (Ellipse.contains)
+        safe += int(np.count_nonzero(outside))
+    return 100.0 * safe / (len(points) * len(maps))
+
+
+def _little_safe_warning(share: float) -> str:
+    return (
+        f"only {share:.0f} % of the range of motion is safe at this threshold (below {SAFE_SHARE_WARN_PERCENT:g} %):"
+        " most of it is unsafe, and the robot would guide the arm over long distances; check the threshold"
+    )
+
+
 def preview(
     maps_dir: Path, row: StrainMapFile, threshold: ThresholdStored, method: str, rom: RangeOfMotion,
     activation: float | None,
@@ -70,11 +106,14 @@ def preview(
     except ZoneError as exc:
         warning = str(exc)
     ar = [float(a) for a in zones.ar]
-    per_map = [MapZones(index=i, ar_deg=ar[i], zones=[e.to_dict() for e in zones[i]]) for i in reachable_maps(ar, rom)]
+    reachable = reachable_maps(ar, rom)
+    share = safe_share_percent(zones, rom, reachable)
+    little_safe = _little_safe_warning(share) if share < SAFE_SHARE_WARN_PERCENT else None
+    per_map = [MapZones(index=i, ar_deg=ar[i], zones=[e.to_dict() for e in zones[i]]) for i in reachable]
     return ZonePreview(
         patient_id=row.patient_id, map_id=row.id, threshold=threshold, method=method,  # type: ignore[arg-type]
-        range_of_motion=rom, safe_pose_left=warning is None, warning=warning,
-        zone_count=sum(len(m.zones) for m in per_map), maps=per_map,
+        range_of_motion=rom, safe_pose_left=warning is None, warning=warning, safe_share_percent=share,
+        little_safe_warning=little_safe, zone_count=sum(len(m.zones) for m in per_map), maps=per_map,
     )  # fmt: skip
 
 
