@@ -88,6 +88,9 @@ def test_one_active_session_per_robot(api: httpx.Client, server: ServerProcess) 
     assert wait_status(api, other["id"], ("finished", "failed", "safe_state"))["status"] == "finished"
 
 
+# the new zones within 10 s of wall time: the zone helper computes them, slowed by a busy neighbour (this wait failed
+# in both full runs on 2 workers, load 8-14)
+@pytest.mark.exclusive_cpu
 def test_pause_resume_stop_log_and_summary(api: httpx.Client, server: ServerProcess) -> None:
     # simulated as fast as it goes (no deadlines), long enough to be paused, resumed and stopped
     session = api.post("/api/sessions", json={**DEMO, "realtime": False, "duration_s": 600.0}).json()
