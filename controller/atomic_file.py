@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import contextlib
+import errno
 import os
 import tempfile
 from collections.abc import Callable
@@ -18,6 +19,8 @@ def atomic_write(path: str | os.PathLike[str], write: Callable[[IO[bytes]], obje
     gets mode 0o644; an existing file keeps its mode.
     """
     path = Path(path)
+    if not path.parent.is_dir():  # else the error would name the temp file, a name the caller never gave
+        raise FileNotFoundError(errno.ENOENT, f"cannot write {path}: the folder {path.parent} does not exist")
     mode = path.stat().st_mode & 0o777 if path.exists() else 0o644
     fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
     try:

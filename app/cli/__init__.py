@@ -21,6 +21,9 @@ errors, argument types). `python -m app.cli` runs main (__main__.py), as the `cu
 from __future__ import annotations
 
 import argparse
+import contextlib
+import os
+import signal
 import sys
 from collections.abc import Sequence
 
@@ -45,10 +48,27 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
+    """Run one command; its exit status. A closed stdout (`cuffguard ... | head -1`) ends it quietly, with the
+    status of a process killed by SIGPIPE (141), as the usual command-line tools do. Not by restoring SIGPIPE's
+    default action: that would kill a `session run` at once, without the hold that ends a session safely."""
+    try:
+        try:
+            return _run(argv)
+        finally:
+            sys.stdout.flush()  # a closed pipe shows here, not as a traceback at the interpreter's exit
+    except BrokenPipeError:
+        with contextlib.suppress(OSError, ValueError):  # anything still buffered goes nowhere, silently
+            os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        return 128 + signal.SIGPIPE
+
+
+def _run(argv: Sequence[str] | None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
     try:
         return int(args.func(args))
+    except BrokenPipeError:
+        raise
     except (UsageError, ControllerError, OSError) as exc:
         print(f"cuffguard: error: {exc}", file=sys.stderr)
         return 2

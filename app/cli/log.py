@@ -10,10 +10,17 @@ from app.cli.common import UsageError
 from controller.control.guidance_metrics import describe
 from controller.control.log_reader import read_log, summarize
 from controller.control.registration_summary import describe as describe_registration
+from controller.logs import LogCutBeforeChunkError
+
+# a repaired copy holds what the log has up to its last complete chunk (controller.logs.repair)
+NOTHING_TO_REPAIR = "`cuffguard log repair` cannot recover it: it copies the complete chunks, and there is none"
 
 
 def cmd_log_summary(args: argparse.Namespace) -> int:
-    s = summarize(read_log(args.file))
+    try:
+        s = summarize(read_log(args.file))
+    except LogCutBeforeChunkError as exc:
+        raise UsageError(f"{exc}; {NOTHING_TO_REPAIR}") from exc
     if args.json:
         print(json.dumps(s, indent=2))
         return 0
@@ -43,6 +50,8 @@ def cmd_log_summary(args: argparse.Namespace) -> int:
 def cmd_log_plot(args: argparse.Namespace) -> int:
     from app.log_figure import plot_session
 
+    if not args.out.parent.is_dir():  # before the log is read (seconds for a long session)
+        raise UsageError(f"--out {args.out}: the folder {args.out.parent} does not exist")
     out = plot_session(read_log(args.file), args.out)
     print(f"wrote {out}")
     return 0
@@ -71,7 +80,12 @@ def cmd_log_repair(args: argparse.Namespace) -> int:
     out = args.out or args.file.with_name(args.file.stem + ".repaired.mcap")
     if out.exists():
         raise UsageError(f"{out} exists: a log is never overwritten")
-    r = repair_log(args.file, out)
+    try:
+        r = repair_log(args.file, out)
+    except LogCutBeforeChunkError as exc:
+        raise UsageError(
+            f"{exc}; nothing to recover (a repaired copy keeps the complete chunks, and there is none)"
+        ) from exc
     state = "it was complete already" if r.was_complete else "up to its last complete chunk"
     print(f"wrote {r.out}: {r.messages} messages, {r.attachments} attachments ({state})")
     return 0

@@ -17,7 +17,7 @@ from controller.backends import SCENARIOS
 from controller.control.backend_options import BACKEND_KINDS, FRI_DEFAULT_PORT, FriOptions, MujocoOptions
 from controller.control.config import PatientPlacement, SessionConfig
 from controller.control.law import TickResult
-from controller.control.modes import MODES
+from controller.control.modes import HELD_ANGLES, MODES
 from controller.control.null_space import NullSpaceConfig
 from controller.zones import ZONE_METHODS
 
@@ -69,7 +69,20 @@ def joint_friction(text: str | None) -> NullSpaceConfig:
         raise UsageError(f"--joint-friction: {exc.errors()[0]['msg']}") from exc
 
 
+def check_held_angles(args: argparse.Namespace) -> None:
+    """UsageError naming the flag when --mode holds an angle (fixed_ar: AR; fixed_position: PE and SE) that is not
+    given (SessionConfig's own check has no field to name: it is on the mode, not on one angle)."""
+    missing = [f"--mode-{a}" for a in HELD_ANGLES.get(args.mode, ()) if getattr(args, f"mode_{a}") is None]
+    if missing:
+        held = " and ".join(a.upper() for a in HELD_ANGLES[args.mode])
+        raise UsageError(
+            f"--mode {args.mode} holds {held} at a set angle: give {' and '.join(missing)} (deg), "
+            f"e.g. {' '.join(f'{flag} 30' for flag in missing)}"
+        )
+
+
 def config_from_args(args: argparse.Namespace) -> SessionConfig:
+    check_held_angles(args)
     profile, folder = load_profile(args.profile)
     maps = args.maps or folder / "strainmaps.npz"
     threshold = args.threshold if args.threshold is not None else profile.get("threshold_percent", 2.4)
@@ -96,7 +109,17 @@ def config_from_args(args: argparse.Namespace) -> SessionConfig:
         )
     except ValidationError as exc:
         first = exc.errors()[0]
-        raise UsageError(f"{'.'.join(map(str, first['loc']))}: {first['msg']}") from exc
+        field = ".".join(map(str, first["loc"]))  # empty for a check on the whole config
+        raise UsageError(f"{field}: {first['msg']}" if field else str(first["msg"])) from exc
+
+
+def describe_duration(total_s: float, first_s: float | None, held_from_s: float | None) -> str:
+    """The session's length as the run and the hold that ended it ("3.00 s, then a 1.00 s hold"; total_s counts
+    both); just total_s when it ended without a hold (the backend lost, the state out of range)."""
+    if first_s is None or held_from_s is None:
+        return f"{total_s:.2f} s"
+    guided_s = held_from_s - first_s
+    return f"{guided_s:.2f} s, then a {total_s - guided_s:.2f} s hold"
 
 
 def cmd_session_run(args: argparse.Namespace) -> int:
@@ -112,8 +135,17 @@ def cmd_session_run(args: argparse.Namespace) -> int:
     desc = f"{config.backend.label}, {config.mode}"
     bar = tqdm(total=round(config.duration_s, 1), unit="s", desc=desc, disable=args.quiet)
     state = {"shown": 0.0, "ticks": 0, "unsafe": 0}
+    # when the arm was last guided: the ticks after it (no result) are the hold that ends every session (the arm
+    # held with high damping for hold_s, or paused), which the outcome's duration counts too
+    timeline: dict[str, float | None] = {"first_s": None, "held_from_s": None}
 
     def on_tick(t_s: float, result: TickResult | None) -> None:
+        if timeline["first_s"] is None:
+            timeline["first_s"] = t_s
+        if result is None:
+            timeline["held_from_s"] = t_s if timeline["held_from_s"] is None else timeline["held_from_s"]
+        else:
+            timeline["held_from_s"] = None
         state["ticks"] += 1
         state["unsafe"] += bool(result is not None and result.safety.unsafe)
         shown_s = round(min(t_s, config.duration_s), 1)
@@ -128,7 +160,8 @@ def cmd_session_run(args: argparse.Namespace) -> int:
         bar.close()
     print(
         f"session ended ({outcome.reason}{', SAFE STATE' if outcome.safe_state else ''}): {outcome.ticks} ticks, "
-        f"{outcome.duration_s:.2f} s, {outcome.deadline_misses} deadline misses; log {config.log_path}"
+        f"{describe_duration(outcome.duration_s, timeline['first_s'], timeline['held_from_s'])}, "
+        f"{outcome.deadline_misses} deadline misses; log {config.log_path}"
     )
     return 3 if outcome.safe_state else 0
 
@@ -156,7 +189,13 @@ def add_commands(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> No
     run.add_argument("--mode-se", type=finite_float, help="held SE (deg) for fixed_position")
     run.add_argument("--threshold", type=finite_float, help="strain threshold, percent (default: the profile's)")
     run.add_argument("--zones", choices=ZONE_METHODS, default="mvee", help="zone method (default mvee)")
-    run.add_argument("--duration", type=finite_float, default=30.0, help="session length, s (default 30)")
+    hold_s = SessionConfig.model_fields["hold_s"].default
+    run.add_argument(
+        "--duration",
+        type=finite_float,
+        default=30.0,
+        help=f"session length, s (default 30); then the arm is held for {hold_s:g} s and the session ends",
+    )
     run.add_argument(
         "--rate", type=finite_float, help="control rate, Hz, 200..1000 (default 500; fri: 1000 / the send period)"
     )

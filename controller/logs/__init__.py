@@ -4,6 +4,7 @@ complete copy of a log cut short (`repair_log`). The log's format: docs/control.
 
 from controller.logs.export import csv_name, export_csv
 from controller.logs.reader import (
+    LogCutBeforeChunkError,
     LogReadError,
     SessionLogFile,
     TopicInfo,
@@ -16,6 +17,7 @@ from controller.logs.reader import (
 from controller.logs.repair import Repaired, repair_log
 
 __all__ = [
+    "LogCutBeforeChunkError",
     "LogReadError",
     "Repaired",
     "SessionLogFile",

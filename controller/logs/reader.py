@@ -22,7 +22,7 @@ from typing import Any, NamedTuple
 
 import msgspec
 import numpy as np
-from mcap.exceptions import McapError
+from mcap.exceptions import EndOfFile, McapError
 from mcap.records import Attachment, Channel, Footer, Message, Metadata, Schema
 from mcap.stream_reader import StreamReader
 
@@ -34,6 +34,34 @@ _ZONES_NAME = re.compile(r"zones-v(\d+)\.json")
 
 class LogReadError(ControllerError, ValueError):
     """The file is not a readable cuffguard session log."""
+
+
+class LogCutBeforeChunkError(LogReadError):
+    """An MCAP log cut short before its first complete chunk (a writer killed in its first second): it has a
+    header and maybe its metadata and attachments, but no channel and no message, so nothing can recover it."""
+
+
+_MCAP_MAGIC = b"\x89MCAP0\r\n"
+
+
+def unreadable(path: Path, exc: Exception, what: str) -> LogReadError:
+    """The error for a file whose records could not be read before any channel (`exc`, from the MCAP stream
+    reader), saying what is wrong with it: empty, not MCAP, or cut before its first complete chunk."""
+    try:
+        size = path.stat().st_size
+        with open(path, "rb") as f:
+            start = f.read(len(_MCAP_MAGIC))
+    except OSError as exc2:
+        return LogReadError(f"cannot read {path}: {exc2.strerror}")
+    if size == 0:
+        return LogReadError(f"{path} is empty, not {what}")
+    if not _MCAP_MAGIC.startswith(start):
+        return LogReadError(f"{path} is not {what}: it does not start with the MCAP magic")
+    if isinstance(exc, (EndOfFile, EOFError, struct.error)):  # the stream ended inside a record
+        return LogCutBeforeChunkError(
+            f"{path} is cut short ({size} bytes) before its first complete chunk: no channel and no message to read"
+        )
+    return LogReadError(f"{path} is not {what}: {exc or type(exc).__name__}")
 
 
 class TopicInfo(NamedTuple):
@@ -146,7 +174,7 @@ class SessionLogFile:
                     self.complete = True
         except (McapError, EOFError, ValueError, struct.error) as exc:
             if not self._channels:
-                raise LogReadError(f"{self.path} is not an MCAP session log: {exc}") from exc
+                raise unreadable(self.path, exc, "an MCAP session log") from exc
             self.complete = False  # a torn last record: keep what came before it
 
     # what the log holds ---------------------------------------------------------------------------------------

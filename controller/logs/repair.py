@@ -18,7 +18,7 @@ from mcap.records import Attachment, Channel, Footer, Message, Metadata, Schema
 from mcap.stream_reader import StreamReader
 from mcap.writer import CompressionType, Writer
 
-from controller.logs.reader import LogReadError
+from controller.logs.reader import unreadable
 
 
 class Repaired(NamedTuple):
@@ -71,7 +71,7 @@ def repair_log(path: str | Path, out: str | Path) -> Repaired:
                         complete = True
             except (McapError, EOFError, ValueError, struct.error) as exc:
                 if not schemas and not channels:
-                    raise LogReadError(f"{path} is not an MCAP log: {exc}") from exc
+                    raise unreadable(path, exc, "an MCAP log") from exc
             writer.finish()
     except BaseException:
         out.unlink(missing_ok=True)
