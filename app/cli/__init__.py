@@ -12,7 +12,8 @@
     cuffguard fri emulate ...           the robot side of FRI over UDP (MuJoCo stand-in), with injectable faults
 
 Every command validates its inputs and exits with status 2 and a one-line message on bad input; files are
-written atomically (temp file, then rename), so a failed run leaves nothing half-written.
+written atomically (temp file, then rename), so a failed run leaves nothing half-written. Output into a pipe that
+closes (`cuffguard ... | head -1`) ends the command quietly, with status 141.
 
 Modules, one per command group: safety (demo, zones, reference), maps, session, log, serve, robot, fri; common (input
 errors, argument types). `python -m app.cli` runs main (__main__.py), as the `cuffguard` script does.
