@@ -56,7 +56,7 @@ MUTANTS: tuple[Mutant, ...] = (
     Mutant(
         "hold-zero-torque",
         "controller/control/safe_state.py",
-        "        return self.c.guard(J.T @ np.concatenate((w.F_base + F_g, w.M_base + M_g))).tau",
+        "        return self.c.guard(tau).tau",
         "        return np.zeros(7)",
         (
             SB + "test_the_safe_state_carries_the_arms_weight_and_does_not_let_it_sag",
@@ -368,6 +368,14 @@ MUTANTS: tuple[Mutant, ...] = (
         "        self._gain = 1.0\n\n    def __call__",
         ("tests/test_control_joint_stops.py::test_after_a_reset_the_stops_fade_in_over_the_start_ramp",),
         "a start inside a band would meet the full stop at once: a push on the arm at the first tick",
+    ),
+    Mutant(
+        "hold-without-joint-stops",
+        "controller/control/safe_state.py",
+        "            tau = tau + self.c.joint_stops(q, dq)",
+        "            tau = tau",
+        ("tests/test_control_joint_stops.py::test_the_hold_keeps_the_end_stops",),
+        "a pause can last minutes with the patient pushing: without the stops the hold lets a joint onto its limit",
     ),
     Mutant(
         "null-space-uncapped",

@@ -1,6 +1,7 @@
-"""Pause, resume, stop and a running session's new threshold never wait for a worker of the shared thread pool (where logins, the store and every `def`
-route run): the app in this process, with that pool's only worker held, still answers them. And the password
-pool runs at most its workers' hashes at once, refusing (429) beyond its queue."""
+"""Pause, resume, stop and a running session's new threshold never wait for a worker of the shared thread pool
+(where logins, the store and every `def` route run): the app in this process, with that pool's only worker held,
+still answers them. And the password pool runs at most its workers' hashes at once, refusing (429) beyond its
+queue."""
 
 from __future__ import annotations
 

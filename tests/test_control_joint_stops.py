@@ -5,6 +5,7 @@ every joint off its limits with them, and does not without them."""
 
 from __future__ import annotations
 
+import itertools
 import json
 import math
 from pathlib import Path
@@ -18,6 +19,7 @@ from pydantic import ValidationError
 from controller.control.config import PatientPlacement, SessionConfig
 from controller.control.joint_stops import JointStopError, JointStops, JointStopsConfig
 from controller.control.log_reader import read_log
+from controller.control.safe_state import Hold
 from controller.control.session import build_controller, run_session
 from controller.errors import ControllerError
 from controller.maps import StrainMapSet
@@ -114,7 +116,7 @@ def test_after_a_reset_the_stops_fade_in_over_the_start_ramp() -> None:
     ticks = int(DEFAULT.start_ramp_s / DT)
     torques = [stops(q, np.zeros(7))[4] for _ in range(ticks + 5)]
     assert torques[0] == pytest.approx(full / ticks, rel=1e-6)  # one tick's worth of the ramp
-    assert all(abs(b) >= abs(a) for a, b in zip(torques, torques[1:], strict=False))  # monotone
+    assert all(abs(b) >= abs(a) for a, b in itertools.pairwise(torques))  # monotone
     assert torques[ticks // 2] == pytest.approx(full * (ticks // 2 + 1) / ticks, rel=1e-6)
     assert torques[-1] == pytest.approx(full)
     stops.reset()
@@ -185,3 +187,26 @@ def test_in_closed_loop_exp1_keeps_every_joint_off_its_limits_with_the_stops(tmp
     with_stops, safe, reason = _closest_to_a_limit_deg(tmp_path / "on", {"enabled": True})
     assert not safe, reason
     assert with_stops.min() > 1.0, with_stops
+
+
+def test_the_hold_keeps_the_end_stops(tmp_path: Path) -> None:
+    """The hold (pause, the safe state, a session's end) commands the stops too: at rest at its captured pose with
+    A5 2 deg from its limit, its command is the arm's weight plus the stop's push (a pause can last minutes with
+    the patient pushing toward the limit)."""
+    law = build_controller(_config(tmp_path), StrainMapSet.load(DEMO / "strainmaps.npz"), RobotModel())
+    assert law.joint_stops is not None
+    q = _near(np.radians([10.0, 30.0, 0.0, -60.0, 0.0, 45.0, 0.0]), 4, True, math.radians(2.0))
+    zero = np.zeros(7)
+    stop = zero
+    for _ in range(int(DEFAULT.start_ramp_s / DT) + 1):
+        stop = law.joint_stops(q, zero)  # the session's ramp, done
+    assert stop[4] < -1.0 and np.count_nonzero(stop) == 1  # A5 pushed away from its upper limit
+    hold = Hold(law)
+    hold.capture(q)
+    for _ in range(500):  # past the guard's rate limit (1 Nm a tick) from a zero command
+        tau = hold.tick(q, zero)
+    R, p = law.robot.arm_pose(q)
+    assert law.arm_gravity is not None
+    F_g, M_g = law.arm_gravity(R, p)
+    weight = law.robot.arm_jacobian(q).T @ np.concatenate((F_g, M_g))
+    np.testing.assert_allclose(tau, weight + stop, atol=1e-9)

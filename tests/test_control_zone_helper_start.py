@@ -27,14 +27,17 @@ PROFILE = json.loads((DEMO / "patient.json").read_text())
 def test_warm_with_a_wait_returns_once_the_helper_has_started() -> None:
     swapper = ZoneSwapper(StrainMapSet.load(DEMO / "strainmaps.npz"), "mvee")
     try:
-        assert swapper.warm(wait_s=60.0)
+        swapper.warm()
+        assert swapper.wait_warm(60.0)
         assert swapper._warmed is not None and swapper._warmed.done()
         assert len(mp.active_children()) >= 1
     finally:
         swapper.close()
     closed = ZoneSwapper(StrainMapSet.load(DEMO / "strainmaps.npz"), "mvee")
     closed.close()
-    assert not closed.warm(wait_s=1.0)  # a closed swapper starts no helper
+    closed.warm()
+    assert not closed.wait_warm(1.0)  # a closed swapper starts no helper
+    assert not ZoneSwapper(StrainMapSet.load(DEMO / "strainmaps.npz"), "mvee").wait_warm(0.1)  # none warmed
 
 
 def _free_udp_port() -> int:
@@ -44,17 +47,27 @@ def _free_udp_port() -> int:
 
 
 @pytest.mark.parametrize("takes_commands", [True, False])
-def test_the_helper_is_up_before_the_robot_when_the_session_takes_commands(
+def test_the_helper_is_up_before_the_first_tick_when_the_session_takes_commands(
     tmp_path: Path, monkeypatch: pytest.MonkeyPatch, takes_commands: bool
 ) -> None:
     seen: dict[str, Any] = {}
-    real_make_backend = session_module.make_backend
+    made: list[ZoneSwapper] = []
 
-    def make_backend(config: SessionConfig, *args: Any) -> Any:  # the real backend, with a look around first
-        seen["children"] = [p.name for p in mp.active_children()]
-        return real_make_backend(config, *args)
+    class Swapper(ZoneSwapper):  # the real one, remembered so that the first tick can look at it
+        def __init__(self, *args: Any) -> None:
+            super().__init__(*args)
+            made.append(self)
 
-    monkeypatch.setattr(session_module, "make_backend", make_backend)
+    def zone_swap_ready() -> bool:
+        return bool(made) and made[0]._warmed is not None and made[0]._warmed.done()
+
+    monkeypatch.setattr(session_module, "ZoneSwapper", Swapper)
+
+    def on_tick(t_s: float, result: Any) -> None:
+        if "children" not in seen:  # the first tick: the helper (and the log writer) already running
+            seen["children"] = [p.name for p in mp.active_children()]
+            seen["warmed"] = zone_swap_ready()
+
     cfg = SessionConfig.model_validate(
         {
             "patient": PatientPlacement.from_profile(PROFILE, name="demo"),
@@ -67,7 +80,8 @@ def test_the_helper_is_up_before_the_robot_when_the_session_takes_commands(
             "command_port": _free_udp_port() if takes_commands else None,
         }
     )
-    outcome = run_session(cfg, key=new_key() if takes_commands else None)
+    outcome = run_session(cfg, on_tick=on_tick, key=new_key() if takes_commands else None)
     assert not outcome.safe_state, outcome.reason
-    # before the robot: the helper (and nothing else: the log writer starts after it) exactly when needed
-    assert len(seen["children"]) == (1 if takes_commands else 0), seen
+    # the log writer, and the zone helper exactly when the session takes commands, started and ready
+    assert len(seen["children"]) == (2 if takes_commands else 1), seen
+    assert seen["warmed"] == takes_commands, seen

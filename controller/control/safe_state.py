@@ -1,8 +1,9 @@
 """The safe state's hold and the deadline monitor of the session loop (controller.control.loop).
 
 Hold: the robot holds the arm pose of the moment of entry with the high stiffness and its damping (twist reference
-zero), plus the arm-gravity compensation, through the same command guard as the control law (so the command does
-not jump). Used for the safe state, for pause, and at the end of a session.
+zero), plus the arm-gravity compensation and the soft end stops (controller.control.joint_stops), through the same
+command guard as the control law (so the command does not jump). Used for the safe state, for pause, and at the end
+of a session.
 
 DeadlineMonitor: in real time, a tick is late when it starts more than half a period after its schedule; the
 budget is exceeded after more than `max_consecutive` late ticks in a row, or more than `max_fraction` of the
@@ -39,7 +40,10 @@ class Hold:
         F_g, M_g = np.zeros(3), np.zeros(3)
         if self.c.arm_gravity is not None:
             F_g, M_g = self.c.arm_gravity(R_act, p_act)
-        return self.c.guard(J.T @ np.concatenate((w.F_base + F_g, w.M_base + M_g))).tau
+        tau = J.T @ np.concatenate((w.F_base + F_g, w.M_base + M_g))
+        if self.c.joint_stops is not None:  # the soft end stops hold in a pause too (minutes, the patient pushing)
+            tau = tau + self.c.joint_stops(q, dq)
+        return self.c.guard(tau).tau
 
 
 class DeadlineMonitor:

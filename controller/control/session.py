@@ -137,8 +137,7 @@ def run_session(
     stop_flag = threading.Event()  # set by SIGTERM and SIGINT (handle_signals); also ends a wait for the robot
     swapper = ZoneSwapper(maps, config.zone_method, config.rom())
     if takes_commands(config):
-        # the zone helper up before the robot and the first tick (ZoneSwapper.warm: its start stalled them)
-        swapper.warm(wait_s=ZONE_HELPER_START_S)
+        swapper.warm()  # its spawn overlaps the rest of the start-up; waited for before the first tick, below
     try:
         backend = make_backend(config, stop_flag) if backend is None else backend
     except BaseException:
@@ -184,6 +183,9 @@ def run_session(
         gc.freeze()
         gc_was_enabled = gc.isenabled()
         gc.disable()
+        if takes_commands(config):
+            # the zone helper up before the first tick (ZoneSwapper.wait_warm: its start stalled the first ticks)
+            swapper.wait_warm(ZONE_HELPER_START_S)
         scheduling = enter_realtime(config.realtime_priority) if config.realtime else "normal (simulated)"
         log.write("/events", 0.0, {"kind": "scheduling", "state": "running", "reason": scheduling, "detail": ""})
         try:

@@ -10,6 +10,7 @@ from __future__ import annotations
 import multiprocessing as mp
 import signal
 import threading
+import time
 from concurrent.futures import Future, ProcessPoolExecutor
 from typing import Any
 
@@ -49,6 +50,7 @@ class ZoneSwapper:
         self._lock = threading.Lock()
         self._closed = False
         self._warmed: Future[None] | None = None  # the helper's first (no-op) task: done once it has started
+        self._warming: threading.Thread | None = None
 
     def request(self, command: dict[str, Any]) -> None:
         """Start building the field of `command`; returns at once. The submit runs in a thread of its own:
@@ -56,21 +58,25 @@ class ZoneSwapper:
         modules (1.1 s measured: a tick that long when it ran in the loop)."""
         threading.Thread(target=self._submit, args=(command,), name="zone-submit", daemon=True).start()
 
-    def warm(self, wait_s: float | None = None) -> bool:
-        """Start the helper process now; nothing is swapped. wait_s None: in a thread of its own, returning at
-        once (False); else wait up to wait_s (s) until the helper has started, True if it has. A session waits
-        before its first tick (controller.control.session): started beside the loop, the spawn (the maps pickled
-        to the new process under the GIL) stalled the first ticks by 5-45 ms, and 8 of 34 real-time sessions
-        started from the server on a loaded machine ended in the deadline safe state within 60 ms (2026-12-15)."""
-        if wait_s is None:
-            threading.Thread(target=self._start, name="zone-warm", daemon=True).start()
-            return False
-        self._start()
+    def warm(self) -> None:
+        """Start the helper process now, in a thread of its own (returns at once); nothing is swapped."""
+        self._warming = threading.Thread(target=self._start, name="zone-warm", daemon=True)
+        self._warming.start()
+
+    def wait_warm(self, timeout_s: float) -> bool:
+        """Wait up to timeout_s (s) for the helper that warm() started; True once it runs. A session waits before
+        its first tick (controller.control.session, after the rest of its start-up, which the spawn overlaps):
+        started beside the loop, the spawn (the maps pickled to the new process under the GIL) stalled the first
+        ticks by 5-45 ms, and 8 of 34 real-time sessions started from the server on a loaded machine ended in
+        the deadline safe state within 60 ms (2026-12-15)."""
+        t_end = time.monotonic() + timeout_s
+        if self._warming is not None:
+            self._warming.join(max(0.0, t_end - time.monotonic()))
         ready = self._warmed
         if ready is None:
             return False
         try:
-            ready.result(timeout=wait_s)
+            ready.result(timeout=max(0.0, t_end - time.monotonic()))
         except Exception:  # not up in time, or it could not start: a later request reports it and is refused
             return False
         return True
