@@ -32,9 +32,11 @@ def live_url(server: ServerProcess, session_id: int, token: str) -> str:
     return server.url.replace("http://", "ws://") + f"/api/sessions/{session_id}/live?token={token}"
 
 
-def receive(ws: Any, until: Any, timeout_s: float = 20.0) -> list[dict[str, Any]]:
-    """Messages until until(messages) holds."""
-    out: list[dict[str, Any]] = []
+def receive(ws: Any, until: Any, timeout_s: float = 20.0, first_timeout_s: float = 30.0) -> list[dict[str, Any]]:
+    """Messages until until(messages) holds, within timeout_s after the first; the first within first_timeout_s
+    (a session just started: its control process imports, loads the maps, computes the zones and starts its log
+    writer and zone helper before the first tick, 10 s and more on a loaded machine with two test workers)."""
+    out: list[dict[str, Any]] = [json.loads(ws.recv(timeout=first_timeout_s))] if not until([]) else []
     deadline = time.monotonic() + timeout_s
     while not until(out):
         assert time.monotonic() < deadline, f"{len(out)} messages, the last {out[-1:]}"
