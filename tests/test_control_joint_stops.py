@@ -6,7 +6,6 @@ every joint off its limits with them, and does not without them."""
 from __future__ import annotations
 
 import itertools
-import json
 import math
 from pathlib import Path
 
@@ -15,8 +14,9 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 from pydantic import ValidationError
+from test_control_session import config as session_config
 
-from controller.control.config import PatientPlacement, SessionConfig
+from controller.control.config import SessionConfig
 from controller.control.joint_stops import JointStopError, JointStops, JointStopsConfig
 from controller.control.log_reader import read_log
 from controller.control.safe_state import Hold
@@ -28,7 +28,6 @@ from controller.robot.model import RobotModel
 
 REPO = Path(__file__).resolve().parents[1]
 DEMO = REPO / "profiles" / "demo"
-PROFILE = json.loads((DEMO / "patient.json").read_text())
 DEFAULT = JointStopsConfig()
 MARGIN = math.radians(DEFAULT.margin_deg)
 CAP = DEFAULT.torque_fraction * TAU_MAX
@@ -145,18 +144,8 @@ def test_a_non_finite_input_or_a_bad_configuration_is_refused() -> None:
 
 
 def _config(tmp_path: Path, **overrides: object) -> SessionConfig:
-    fields: dict[str, object] = {
-        "patient": PatientPlacement.from_profile(PROFILE, name="demo"),
-        "maps_path": DEMO / "strainmaps.npz",
-        "threshold": 2.4,
-        "scenario": "exp1",
-        "duration_s": 20.0,
-        "realtime": False,
-        "log_path": tmp_path / "session.mcap",
-        "hold_s": 0.2,
-    }
-    fields.update(overrides)
-    return SessionConfig.model_validate(fields)
+    """test_control_session's session of the demo patient, as exp1 (AR held at -90 deg) for 20 s."""
+    return session_config(tmp_path, **{"scenario": "exp1", "duration_s": 20.0, **overrides})
 
 
 def test_the_stops_are_on_by_default_and_reach_the_control_law(tmp_path: Path) -> None:

@@ -4,24 +4,22 @@ the server ended in the deadline safe state within 60 ms (8 of 34 on a loaded ma
 
 from __future__ import annotations
 
-import json
 import multiprocessing as mp
 import socket
 from pathlib import Path
 from typing import Any
 
 import pytest
+from test_control_session import config as session_config
 
 import controller.control.session as session_module
 from controller.control.channel import new_key
-from controller.control.config import PatientPlacement, SessionConfig
 from controller.control.session import run_session
 from controller.control.zone_swap import ZoneSwapper
 from controller.maps import StrainMapSet
 
 REPO = Path(__file__).resolve().parents[1]
 DEMO = REPO / "profiles" / "demo"
-PROFILE = json.loads((DEMO / "patient.json").read_text())
 
 
 def test_warm_with_a_wait_returns_once_the_helper_has_started() -> None:
@@ -68,17 +66,12 @@ def test_the_helper_is_up_before_the_first_tick_when_the_session_takes_commands(
             seen["children"] = [p.name for p in mp.active_children()]
             seen["warmed"] = zone_swap_ready()
 
-    cfg = SessionConfig.model_validate(
-        {
-            "patient": PatientPlacement.from_profile(PROFILE, name="demo"),
-            "maps_path": DEMO / "strainmaps.npz",
-            "scenario": "passive",
-            "duration_s": 0.2,
-            "realtime": False,
-            "log_path": tmp_path / "session.mcap",
-            "hold_s": 0.1,
-            "command_port": _free_udp_port() if takes_commands else None,
-        }
+    cfg = session_config(
+        tmp_path,
+        scenario="passive",
+        duration_s=0.2,
+        hold_s=0.1,
+        command_port=_free_udp_port() if takes_commands else None,
     )
     outcome = run_session(cfg, on_tick=on_tick, key=new_key() if takes_commands else None)
     assert not outcome.safe_state, outcome.reason

@@ -104,13 +104,12 @@ class JointStops:
             raise JointStopError(f"q and dq must have shape {self.lower.shape}, got {q.shape} and {dq.shape}")
         if not (np.all(np.isfinite(q)) and np.all(np.isfinite(dq))):
             raise JointStopError("joint positions and speeds must be finite")
+        self._gain = min(1.0, self._gain + self._gain_step)
         to_lower = q - self.lower
         to_upper = self.upper - q
         sign = np.where(to_lower <= to_upper, 1.0, -1.0)  # the push away from the nearer limit
         depth = np.clip(1.0 - np.minimum(to_lower, to_upper) / self.margin, 0.0, 1.0)
         if not depth.any():
-            self._gain = min(1.0, self._gain + self._gain_step)
             return np.zeros_like(q)
-        self._gain = min(1.0, self._gain + self._gain_step)
         tau = self._gain * depth * (sign * self._spring - self._damping * dq)
         return np.clip(tau, -self.cap, self.cap)
